@@ -1,0 +1,180 @@
+"""Composing the reward: R = beta + sum_i c_i * E[I_i(phi)] * q_i(s) (paper Sec. III-A).
+
+The periodic part is E[R_bipedal] (Eq. 2): each foot's force and speed measurements times the
+expected phase coefficients E[C_frc](phi + theta) and E[C_spd](phi + theta) of its gait. The
+command and smoothness parts (Sec. IV) are the special case of a single phase covering the
+whole cycle with coefficient -1. Group weights follow the Appendix's R_multi:
+
+    E[R_multi] = 0.4 E[R_bipedal] + 0.3 R_cmd + 0.1 R_smooth
+                 + 0.1 (omega - 1) q_standing_cost - 0.1 q_hop_sym + 1
+
+A single-gait reward is the same sum without the two transition penalties. Every function
+returns a :class:`RewardBreakdown` whose named components (already weighted, the bias among
+them) sum to the total, so an environment can log each one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from sb3_gaits.rewards.gait import FOOT_NAMES
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Group weights of the composed reward (paper Appendix, E[R_multi]).
+
+    :param bipedal: weight of E[R_bipedal], the periodic foot force and speed terms.
+    :param cmd: weight of R_cmd (x speed, y speed, orientation).
+    :param smooth: weight of R_smooth (action difference, torque, pelvis acceleration).
+    :param standing: weight of the standing cost (multi-gait only).
+    :param hop_symmetry: weight of the hop-symmetry cost (multi-gait only).
+    :param beta: constant bias beta.
+    """
+
+    bipedal: float = 0.4
+    cmd: float = 0.3
+    smooth: float = 0.1
+    standing: float = 0.1
+    hop_symmetry: float = 0.1
+    beta: float = 1.0
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """The q_i of one step (see :mod:`sb3_gaits.rewards.terms`), each in [0, 1).
+
+    :param foot_force: q_frc of the (left, right) foot.
+    :param foot_speed: q_spd of the (left, right) foot.
+    :param x_speed: q_xdot.
+    :param y_speed: q_ydot.
+    :param orientation: q_orientation.
+    :param action_diff: q_action_diff.
+    :param torque: q_torque.
+    :param pelvis_acc: q_pelvis_acc.
+    :param hop_symmetry: q_hop_sym (multi-gait only).
+    :param standing_cost: q_standing_cost (multi-gait only).
+    """
+
+    foot_force: tuple[float, float]
+    foot_speed: tuple[float, float]
+    x_speed: float
+    y_speed: float
+    orientation: float
+    action_diff: float
+    torque: float
+    pelvis_acc: float
+    hop_symmetry: float = 0.0
+    standing_cost: float = 0.0
+
+
+@dataclass(frozen=True)
+class RewardBreakdown:
+    """A composed reward: ``total == sum(components.values())``.
+
+    :param total: the reward.
+    :param components: weighted contribution of each named term, including ``"bias"``.
+    """
+
+    total: float
+    components: dict[str, float] = field(default_factory=dict)
+
+
+def compose_reward(beta: float, terms: Iterable[tuple[str, float, float]]) -> RewardBreakdown:
+    """R = beta + sum_i w_i * q_i, where each w_i = c_i * E[I_i(phi)] (times any group weight).
+
+    :param beta: the bias.
+    :param terms: ``(name, w_i, q_i)`` triples; names must be unique.
+    :raises ValueError: on a repeated name.
+    """
+    components: dict[str, float] = {}
+    for name, weight, measurement in terms:
+        if name in components or name == "bias":
+            raise ValueError(f"reward component {name!r} appears twice")
+        components[name] = float(weight) * float(measurement)
+    components["bias"] = float(beta)
+    return RewardBreakdown(total=float(sum(components.values())), components=components)
+
+
+def bipedal_terms(
+    coefficients: ArrayLike, measurements: Measurements, weight: float
+) -> list[tuple[str, float, float]]:
+    """Terms of weight * E[R_bipedal] (Eq. 2) from E[C] of shape (2, 2): (foot, force/speed)."""
+    coefficients = np.asarray(coefficients, dtype=np.float64)
+    terms = []
+    for foot, foot_name in enumerate(FOOT_NAMES):
+        terms.append(
+            (f"foot_force_{foot_name}", weight * coefficients[foot, 0], measurements.foot_force[foot])
+        )
+        terms.append(
+            (f"foot_speed_{foot_name}", weight * coefficients[foot, 1], measurements.foot_speed[foot])
+        )
+    return terms
+
+
+def command_terms(measurements: Measurements, weight: float) -> list[tuple[str, float, float]]:
+    """Terms of weight * R_cmd: -q_xdot - q_ydot - q_orientation (Sec. IV)."""
+    return [
+        ("x_speed", -weight, measurements.x_speed),
+        ("y_speed", -weight, measurements.y_speed),
+        ("orientation", -weight, measurements.orientation),
+    ]
+
+
+def smooth_terms(measurements: Measurements, weight: float) -> list[tuple[str, float, float]]:
+    """Terms of weight * R_smooth: -q_action_diff - q_torque - q_pelvis_acc (Sec. IV)."""
+    return [
+        ("action_diff", -weight, measurements.action_diff),
+        ("torque", -weight, measurements.torque),
+        ("pelvis_acc", -weight, measurements.pelvis_acc),
+    ]
+
+
+def single_gait_reward(
+    coefficients: ArrayLike, measurements: Measurements, weights: RewardWeights = RewardWeights()
+) -> RewardBreakdown:
+    """E[R] = w_b E[R_bipedal] + w_c R_cmd + w_s R_smooth + beta (Sec. IV, Appendix weights).
+
+    :param coefficients: E[C] of both feet at this step, shape (2, 2), from
+        :meth:`GaitSpec.expected_coefficients`.
+    :param measurements: the q_i of this step.
+    :param weights: group weights and bias.
+    """
+    return compose_reward(
+        weights.beta,
+        [
+            *bipedal_terms(coefficients, measurements, weights.bipedal),
+            *command_terms(measurements, weights.cmd),
+            *smooth_terms(measurements, weights.smooth),
+        ],
+    )
+
+
+def multi_gait_reward(
+    coefficients: ArrayLike,
+    measurements: Measurements,
+    locomotion_weight: float,
+    weights: RewardWeights = RewardWeights(),
+) -> RewardBreakdown:
+    """E[R_multi] of the Appendix: the single-gait sum plus the transition penalties.
+
+    :param coefficients: E[C] of both feet, shape (2, 2).
+    :param measurements: the q_i of this step, with ``hop_symmetry`` and ``standing_cost``.
+    :param locomotion_weight: omega of the commanded swing ratio (:func:`terms.omega`).
+    :param weights: group weights and bias.
+    """
+    return compose_reward(
+        weights.beta,
+        [
+            *bipedal_terms(coefficients, measurements, weights.bipedal),
+            *command_terms(measurements, weights.cmd),
+            *smooth_terms(measurements, weights.smooth),
+            ("standing_cost", weights.standing * (locomotion_weight - 1.0),
+             measurements.standing_cost),
+            ("hop_symmetry", -weights.hop_symmetry, measurements.hop_symmetry),
+        ],
+    )

@@ -1,0 +1,15 @@
+"""Test setup: headless rendering and the offline Cassie model.
+
+``MUJOCO_GL`` is read when mujoco is imported, so it is set here before any test module
+imports it. ``MENAGERIE_ROOT`` points at ``../shared/menagerie`` (the offline copy of the
+model beside the repository) when it exists and the caller has not set it.
+"""
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+_SHARED_MENAGERIE = Path(__file__).resolve().parents[1].parent / "shared" / "menagerie"
+if "MENAGERIE_ROOT" not in os.environ and (_SHARED_MENAGERIE / "agility_cassie").is_dir():
+    os.environ["MENAGERIE_ROOT"] = str(_SHARED_MENAGERIE)

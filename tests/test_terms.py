@@ -1,0 +1,107 @@
+import numpy as np
+import pytest
+
+from sb3_gaits.rewards import (
+    GAITS,
+    Measurements,
+    RewardWeights,
+    compose_reward,
+    multi_gait_reward,
+    omega,
+    q_action_diff,
+    q_foot_force,
+    q_foot_speed,
+    q_hop_symmetry,
+    q_orientation,
+    q_pelvis_acc,
+    q_speed_error,
+    q_standing_cost,
+    q_torque,
+    single_gait_reward,
+)
+
+
+def test_kernels_match_appendix_table():
+    assert q_foot_force([0.0, 0.0, 10.0]) == pytest.approx(1 - np.exp(-1.0))
+    assert q_foot_force([3.0, 4.0, 0.0], omega=0.5) == pytest.approx(1 - np.exp(-0.125))
+    assert q_foot_speed([0.0, 0.5, 0.0]) == pytest.approx(1 - np.exp(-0.5))
+    assert q_speed_error(1.0, 0.75) == pytest.approx(1 - np.exp(-0.5))
+    assert q_orientation([1, 0, 0, 0], [1, 0, 0, 0]) == pytest.approx(0.0)
+    assert q_orientation([1, 0, 0, 0], [-1, 0, 0, 0]) == pytest.approx(0.0)
+    half_turn_z = [np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)]
+    assert q_orientation(half_turn_z, [1, 0, 0, 0]) == pytest.approx(1 - np.exp(-1.5))
+    assert q_action_diff(np.ones(4) * 0.1, np.zeros(4)) == pytest.approx(1 - np.exp(-1.0))
+    assert q_torque([30.0, 40.0]) == pytest.approx(1 - np.exp(-2.5))
+    assert q_pelvis_acc([0, 0, 2.0], [0, 3.0, 4.0]) == pytest.approx(1 - np.exp(-0.7))
+    assert q_standing_cost(0.1, 0.01) == pytest.approx(1 - np.exp(-0.3))
+
+
+def test_kernels_batch_over_leading_axes():
+    forces = np.random.default_rng(0).normal(size=(7, 2, 3)) * 20
+    assert q_foot_force(forces).shape == (7, 2)
+    np.testing.assert_allclose(q_foot_force(forces)[3, 1], q_foot_force(forces[3, 1]))
+
+
+def test_omega_regions():
+    assert omega(0.0) < 1e-3
+    assert omega(0.35) > 0.99 and omega(0.7) > 0.99
+    assert omega(0.15) == pytest.approx(0.5)
+
+
+def test_hop_symmetry_active_only_when_offsets_match():
+    assert q_hop_symmetry(0.3, 0.0, 0.0) == pytest.approx(1 - np.exp(-0.3))
+    assert q_hop_symmetry(0.3, 0.0, 0.25) < 0.01
+
+
+def _measurements(**over):
+    base = dict(foot_force=(0.9, 0.1), foot_speed=(0.2, 0.7), x_speed=0.3, y_speed=0.1,
+                orientation=0.05, action_diff=0.2, torque=0.6, pelvis_acc=0.3,
+                hop_symmetry=0.4, standing_cost=0.5)
+    base.update(over)
+    return Measurements(**base)
+
+
+@pytest.mark.parametrize("name", sorted(GAITS))
+@pytest.mark.parametrize("phi", [0.0, 0.13, 0.5, 0.77])
+def test_components_sum_to_total(name, phi):
+    coef = GAITS[name].expected_coefficients(phi)
+    m = _measurements()
+    single = single_gait_reward(coef, m)
+    assert sum(single.components.values()) == pytest.approx(single.total)
+    multi = multi_gait_reward(coef, m, locomotion_weight=0.8)
+    assert sum(multi.components.values()) == pytest.approx(multi.total)
+    assert set(multi.components) - set(single.components) == {"standing_cost", "hop_symmetry"}
+
+
+def test_single_gait_reward_formula():
+    coef = np.array([[-1.0, 0.0], [0.0, -1.0]])  # left in swing, right in stance
+    m = _measurements()
+    r = single_gait_reward(coef, m, RewardWeights())
+    expected = (1.0 + 0.4 * (-0.9 - 0.7) + 0.3 * -(0.3 + 0.1 + 0.05)
+                + 0.1 * -(0.2 + 0.6 + 0.3))
+    assert r.total == pytest.approx(expected)
+    assert r.components["foot_force_left"] == pytest.approx(-0.4 * 0.9)
+    assert r.components["foot_speed_left"] == 0.0
+    assert r.components["bias"] == 1.0
+
+
+def test_multi_gait_transition_penalties():
+    coef = np.zeros((2, 2))
+    m = _measurements()
+    standing = multi_gait_reward(coef, m, locomotion_weight=0.0)
+    assert standing.components["standing_cost"] == pytest.approx(-0.1 * 0.5)
+    assert standing.components["hop_symmetry"] == pytest.approx(-0.1 * 0.4)
+    walking = multi_gait_reward(coef, m, locomotion_weight=1.0)
+    assert walking.components["standing_cost"] == 0.0
+
+
+def test_perfect_step_earns_the_bias_and_any_cost_lowers_it():
+    coef = GAITS["walk"].expected_coefficients(0.2)
+    perfect = Measurements((0.0, 0.0), (0.0, 0.0), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert single_gait_reward(coef, perfect).total == pytest.approx(1.0)
+    assert single_gait_reward(coef, _measurements()).total < 1.0
+
+
+def test_compose_rejects_duplicate_names():
+    with pytest.raises(ValueError, match="twice"):
+        compose_reward(1.0, [("a", 1.0, 1.0), ("a", 1.0, 2.0)])
