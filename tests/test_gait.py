@@ -20,8 +20,9 @@ def test_presets_exist():
 def test_table_matches_exact(name):
     gait = GAITS[name]
     phi = np.random.default_rng(1).uniform(-2, 3, 2000)
-    np.testing.assert_allclose(gait.expected_coefficients(phi),
-                               gait.exact_expected_coefficients(phi), atol=1e-4)
+    np.testing.assert_allclose(
+        gait.expected_coefficients(phi), gait.exact_expected_coefficients(phi), atol=1e-4
+    )
     assert gait.expected_coefficients(phi).shape == (2000, 2, 2)
     assert gait.expected_coefficients(0.3).shape == (2, 2)
 
@@ -29,8 +30,9 @@ def test_table_matches_exact(name):
 def test_table_accurate_at_high_kappa():
     gait = two_beat_gait(0.4, 0.0, 0.5, kappa=100.0)
     phi = np.random.default_rng(2).uniform(0, 1, 4000)
-    np.testing.assert_allclose(gait.expected_coefficients(phi),
-                               gait.exact_expected_coefficients(phi), atol=1e-4)
+    np.testing.assert_allclose(
+        gait.expected_coefficients(phi), gait.exact_expected_coefficients(phi), atol=1e-4
+    )
 
 
 @pytest.mark.parametrize("name", sorted(GAITS))
@@ -109,8 +111,9 @@ def test_ratios_clock_and_duty():
 def test_wrapping_phases_equal_unwrapped():
     a = symmetric_gait([Phase.stance(0.6, 0.2), Phase.swing(0.2, 0.6)], 0.0, 0.5)
     b = symmetric_gait([Phase.stance(0.6, 1.2), Phase.swing(0.2, 0.6)], 0.0, 0.5)
-    np.testing.assert_allclose(a.exact_expected_coefficients(CYCLE),
-                               b.exact_expected_coefficients(CYCLE))
+    np.testing.assert_allclose(
+        a.exact_expected_coefficients(CYCLE), b.exact_expected_coefficients(CYCLE)
+    )
 
 
 def test_make_gait():
@@ -133,8 +136,9 @@ def test_malformed_specs():
     with pytest.raises(ValueError, match="do not tile"):
         symmetric_gait([Phase.swing(0.0, 0.4), Phase.stance(0.5, 1.0)], 0.0, 0.5)
     with pytest.raises(ValueError, match="do not tile"):
-        symmetric_gait([Phase.swing(0.0, 0.4), Phase.stance(0.4, 0.9), Phase.swing(0.9, 0.5)],
-                       0.0, 0.5)
+        symmetric_gait(
+            [Phase.swing(0.0, 0.4), Phase.stance(0.4, 0.9), Phase.swing(0.9, 0.5)], 0.0, 0.5
+        )
     with pytest.raises(ValueError, match="kappa"):
         two_beat_gait(0.4, 0.0, 0.5, kappa=0.0)
     with pytest.raises(ValueError, match="same number of phases"):

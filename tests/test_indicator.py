@@ -15,8 +15,9 @@ def test_bounded_and_periodic(start, end, kappa):
     value = expected_indicator(PHI, start, end, kappa)
     assert np.all(value >= -1e-12) and np.all(value <= 1 + 1e-12)
     for shift in (1.0, -1.0, 3.0):
-        np.testing.assert_allclose(expected_indicator(PHI + shift, start, end, kappa), value,
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            expected_indicator(PHI + shift, start, end, kappa), value, atol=1e-12
+        )
 
 
 @pytest.mark.parametrize("split", [0.0, 0.3, 0.75, 0.95])
@@ -43,8 +44,9 @@ def test_converges_to_hard_indicator(start, end):
     # Away from the boundaries (more than 0.02 of a cycle) the error must shrink with kappa.
     far = np.minimum(np.abs(local), np.abs(local - length)) > 0.02
     far &= np.minimum(np.abs(local - 1.0), 1.0) > 0.02
-    errors = [np.abs(expected_indicator(PHI, start, end, k) - hard)[far].max()
-              for k in (25.0, 400.0, 1e4)]
+    errors = [
+        np.abs(expected_indicator(PHI, start, end, k) - hard)[far].max() for k in (25.0, 400.0, 1e4)
+    ]
     assert errors[0] > errors[1] > errors[2] or errors[0] < 1e-9
     assert errors[2] < 1e-9
 
@@ -58,8 +60,9 @@ def _monte_carlo(phi, start, end, kappa, n, rng):
     return inside.mean(axis=0)
 
 
-@pytest.mark.parametrize("start,end", [(0.2, 0.6), (0.0, 0.4), (0.8, 1.3), (0.7, 0.1),
-                                       (0.35, 0.55)])
+@pytest.mark.parametrize(
+    "start,end", [(0.2, 0.6), (0.0, 0.4), (0.8, 1.3), (0.7, 0.1), (0.35, 0.55)]
+)
 @pytest.mark.parametrize("kappa", [25.0, 100.0])
 def test_agrees_with_monte_carlo(start, end, kappa):
     rng = np.random.default_rng(0)
@@ -76,7 +79,8 @@ def test_paper_product_form_breaks_at_the_wrap_but_ours_does_not():
 
     def cut_at_zero_cdf(phi, mean):  # P(X < phi) on a circle cut at 0
         return vonmises.cdf(2 * np.pi * phi, 25.0, loc=2 * np.pi * mean) - vonmises.cdf(
-            0.0, 25.0, loc=2 * np.pi * mean)
+            0.0, 25.0, loc=2 * np.pi * mean
+        )
 
     product = cut_at_zero_cdf(0.1, 0.6) * (1 - cut_at_zero_cdf(0.1, 0.2))
     assert product < 0.01
@@ -85,8 +89,9 @@ def test_paper_product_form_breaks_at_the_wrap_but_ours_does_not():
 
 def test_lifted_cdf_adds_one_per_turn():
     x = np.linspace(-7, 7, 57)
-    np.testing.assert_allclose(lifted_vonmises_cdf(x + 2 * np.pi, 10.0),
-                               lifted_vonmises_cdf(x, 10.0) + 1.0, atol=1e-12)
+    np.testing.assert_allclose(
+        lifted_vonmises_cdf(x + 2 * np.pi, 10.0), lifted_vonmises_cdf(x, 10.0) + 1.0, atol=1e-12
+    )
     assert np.all(np.diff(lifted_vonmises_cdf(x, 10.0)) > 0)
 
 

@@ -54,9 +54,18 @@ def test_hop_symmetry_active_only_when_offsets_match():
 
 
 def _measurements(**over):
-    base = dict(foot_force=(0.9, 0.1), foot_speed=(0.2, 0.7), x_speed=0.3, y_speed=0.1,
-                orientation=0.05, action_diff=0.2, torque=0.6, pelvis_acc=0.3,
-                hop_symmetry=0.4, standing_cost=0.5)
+    base = dict(
+        foot_force=(0.9, 0.1),
+        foot_speed=(0.2, 0.7),
+        x_speed=0.3,
+        y_speed=0.1,
+        orientation=0.05,
+        action_diff=0.2,
+        torque=0.6,
+        pelvis_acc=0.3,
+        hop_symmetry=0.4,
+        standing_cost=0.5,
+    )
     base.update(over)
     return Measurements(**base)
 
@@ -77,8 +86,7 @@ def test_single_gait_reward_formula():
     coef = np.array([[-1.0, 0.0], [0.0, -1.0]])  # left in swing, right in stance
     m = _measurements()
     r = single_gait_reward(coef, m, RewardWeights())
-    expected = (1.0 + 0.4 * (-0.9 - 0.7) + 0.3 * -(0.3 + 0.1 + 0.05)
-                + 0.1 * -(0.2 + 0.6 + 0.3))
+    expected = 1.0 + 0.4 * (-0.9 - 0.7) + 0.3 * -(0.3 + 0.1 + 0.05) + 0.1 * -(0.2 + 0.6 + 0.3)
     assert r.total == pytest.approx(expected)
     assert r.components["foot_force_left"] == pytest.approx(-0.4 * 0.9)
     assert r.components["foot_speed_left"] == 0.0

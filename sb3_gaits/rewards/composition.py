@@ -108,10 +108,18 @@ def bipedal_terms(
     terms = []
     for foot, foot_name in enumerate(FOOT_NAMES):
         terms.append(
-            (f"foot_force_{foot_name}", weight * coefficients[foot, 0], measurements.foot_force[foot])
+            (
+                f"foot_force_{foot_name}",
+                weight * coefficients[foot, 0],
+                measurements.foot_force[foot],
+            )
         )
         terms.append(
-            (f"foot_speed_{foot_name}", weight * coefficients[foot, 1], measurements.foot_speed[foot])
+            (
+                f"foot_speed_{foot_name}",
+                weight * coefficients[foot, 1],
+                measurements.foot_speed[foot],
+            )
         )
     return terms
 
@@ -173,8 +181,11 @@ def multi_gait_reward(
             *bipedal_terms(coefficients, measurements, weights.bipedal),
             *command_terms(measurements, weights.cmd),
             *smooth_terms(measurements, weights.smooth),
-            ("standing_cost", weights.standing * (locomotion_weight - 1.0),
-             measurements.standing_cost),
+            (
+                "standing_cost",
+                weights.standing * (locomotion_weight - 1.0),
+                measurements.standing_cost,
+            ),
             ("hop_symmetry", -weights.hop_symmetry, measurements.hop_symmetry),
         ],
     )

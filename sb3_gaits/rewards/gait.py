@@ -267,9 +267,7 @@ def two_beat_gait(
     if not 0.0 < swing_ratio < 1.0:
         raise ValueError(f"swing_ratio must lie in (0, 1), got {swing_ratio}")
     phases = (Phase.swing(0.0, swing_ratio), Phase.stance(swing_ratio, 1.0))
-    return symmetric_gait(
-        phases, theta_left, theta_right, kappa=kappa, period=period, name=name
-    )
+    return symmetric_gait(phases, theta_left, theta_right, kappa=kappa, period=period, name=name)
 
 
 def _presets() -> dict[str, GaitSpec]:

@@ -33,7 +33,7 @@ TWO_PI = 2.0 * np.pi
 
 
 def check_kappa(kappa: float) -> float:
-    """Return ``kappa`` as a float, or raise ``ValueError`` if it is not a positive finite number."""
+    """Return ``kappa`` as a float; ``ValueError`` unless it is a positive finite number."""
     kappa = float(kappa)
     if not np.isfinite(kappa) or kappa <= 0.0:
         raise ValueError(f"kappa must be a positive finite number, got {kappa!r}")

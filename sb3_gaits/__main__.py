@@ -1,0 +1,5 @@
+import sys
+
+from sb3_gaits.cli import main
+
+sys.exit(main())

@@ -1,0 +1,115 @@
+"""Figures of a gait specification: the paper's Fig. 3 (polar phase intervals) and Fig. 4
+(expected phase coefficients of each foot over the cycle, hybrid phases shaded). Headless."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # figures are written to files; never needs a display
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from sb3_gaits.rewards.gait import FOOT_NAMES, GaitSpec  # noqa: E402
+
+#: Hybrid phases: what the two feet do together, from the hard schedule.
+HYBRID_COLORS = {
+    "double stance": "#b8d8b8",
+    "left stance": "#cfe0f5",
+    "right stance": "#f5e0cf",
+    "flight": "#e8e8e8",
+}
+PHASE_COLORS = {"swing": "#d9534f", "stance": "#3b7dd8"}
+
+
+def hybrid_phases(spec: GaitSpec, phi: np.ndarray) -> np.ndarray:
+    """Label of the combined contact state at each cycle time (keys of ``HYBRID_COLORS``)."""
+    stance = spec.expected_stance(phi)
+    labels = np.full(phi.shape, "flight", dtype=object)
+    labels[stance[:, 0] & ~stance[:, 1]] = "left stance"
+    labels[~stance[:, 0] & stance[:, 1]] = "right stance"
+    labels[stance[:, 0] & stance[:, 1]] = "double stance"
+    return labels
+
+
+def _shade_hybrid(ax, spec: GaitSpec, phi: np.ndarray) -> None:
+    labels = hybrid_phases(spec, phi)
+    edges = np.flatnonzero(labels[1:] != labels[:-1]) + 1
+    bounds = [0, *edges.tolist(), len(phi)]
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+        ax.axvspan(
+            phi[lo], phi[min(hi, len(phi) - 1)], color=HYBRID_COLORS[labels[lo]], lw=0, zorder=0
+        )
+
+
+def plot_gait(spec: GaitSpec, n_points: int = 1000) -> Figure:
+    """Draw the polar phase plot (Fig. 3) and the expected coefficients (Fig. 4) of ``spec``.
+
+    :param spec: the gait.
+    :param n_points: samples per cycle.
+    """
+    phi = np.linspace(0.0, 1.0, n_points)
+    coef = spec.expected_coefficients(phi)
+    fig = plt.figure(figsize=(11, 4.8), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=[1, 2.2])
+
+    polar = fig.add_subplot(grid[:, 0], projection="polar")
+    polar.set_theta_zero_location("N")
+    polar.set_theta_direction(-1)
+    for ring, (foot, seq, theta) in enumerate(
+        zip(FOOT_NAMES, spec.phases, spec.offsets, strict=True)
+    ):
+        for p in seq:
+            # A phase at local time [start, end) happens at global phi = local - theta.
+            start = 2 * np.pi * (p.start - theta)
+            polar.bar(
+                start,
+                0.8,
+                width=2 * np.pi * p.length,
+                bottom=1 + ring,
+                align="edge",
+                color=PHASE_COLORS["swing" if p.is_swing else "stance"],
+                edgecolor="white",
+                alpha=0.85,
+            )
+        polar.text(np.pi / 2, 1.4 + ring, foot, ha="center", va="center", fontsize=8)
+    polar.set_ylim(0, 3)
+    polar.set_yticks([])
+    polar.set_xticks(2 * np.pi * np.arange(4) / 4, ["0", "0.25", "0.5", "0.75"])
+    polar.set_title(f"{spec.name}: phase intervals (cycle time)", fontsize=10)
+    for name, color in PHASE_COLORS.items():
+        polar.bar(0, 0, color=color, label=name)
+    polar.legend(loc="lower center", bbox_to_anchor=(0.5, -0.18), ncol=2, fontsize=8)
+
+    for foot, name in enumerate(FOOT_NAMES):
+        ax = fig.add_subplot(grid[foot, 1])
+        _shade_hybrid(ax, spec, phi)
+        ax.plot(phi, coef[:, foot, 0], color=PHASE_COLORS["swing"], label=r"E[$C_{frc}$]")
+        ax.plot(phi, coef[:, foot, 1], color=PHASE_COLORS["stance"], ls="--", label=r"E[$C_{spd}$]")
+        ax.set_xlim(0, 1)
+        ax.set_ylim(-1.1, 0.1)
+        ax.set_ylabel(f"{name} foot")
+        if foot == 0:
+            ax.set_title(
+                f"expected phase coefficients, kappa={spec.kappa:g}, period {spec.period:g} s",
+                fontsize=10,
+            )
+            ax.legend(loc="lower right", fontsize=8)
+        else:
+            ax.set_xlabel(r"cycle time $\phi$")
+            handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in HYBRID_COLORS.values()]
+            ax.legend(handles, list(HYBRID_COLORS), loc="lower right", fontsize=7, ncol=4)
+    return fig
+
+
+def save_gait_figure(spec: GaitSpec, path: str | Path) -> Path:
+    """Render :func:`plot_gait` to ``path`` (format from the suffix) and return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = plot_gait(spec)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

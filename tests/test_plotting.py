@@ -1,0 +1,42 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from sb3_gaits.cli import main
+from sb3_gaits.plotting import hybrid_phases
+from sb3_gaits.rewards import GAITS
+
+
+def test_hybrid_phases_of_walk_and_run():
+    phi = np.linspace(0, 1, 500, endpoint=False)
+    walk = set(hybrid_phases(GAITS["walk"], phi))
+    assert walk == {"double stance", "left stance", "right stance"}
+    run = set(hybrid_phases(GAITS["run"], phi))
+    assert run == {"flight", "left stance", "right stance"}
+
+
+@pytest.mark.parametrize("gait", ["walk", "skip"])
+def test_plot_gait_cli_writes_png(tmp_path, gait):
+    out = tmp_path / f"{gait}.png"
+    assert main(["plot-gait", gait, "-o", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert out.stat().st_size > 20_000
+
+
+def test_plot_gait_unknown_name(tmp_path, capsys):
+    assert main(["plot-gait", "moonwalk", "-o", str(tmp_path / "x.png")]) == 2
+    assert "valid gaits are" in capsys.readouterr().err
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_python_dash_m_runs_headless(tmp_path):
+    out = tmp_path / "hop.png"
+    subprocess.run(
+        [sys.executable, "-m", "sb3_gaits", "plot-gait", "hop", "-o", str(out)],
+        check=True,
+        env={"PATH": "", "MPLBACKEND": ""},
+        capture_output=True,
+    )
+    assert out.exists()
