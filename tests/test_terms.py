@@ -86,9 +86,12 @@ def test_single_gait_reward_formula():
     coef = np.array([[-1.0, 0.0], [0.0, -1.0]])  # left in swing, right in stance
     m = _measurements()
     r = single_gait_reward(coef, m, RewardWeights())
-    expected = 1.0 + 0.4 * (-0.9 - 0.7) + 0.3 * -(0.3 + 0.1 + 0.05) + 0.1 * -(0.2 + 0.6 + 0.3)
+    # Groups are means of their terms (composition module docstring).
+    expected = (
+        1.0 + 0.4 * (-0.9 - 0.7) / 2 + 0.3 * -(0.3 + 0.1 + 0.05) / 3 + 0.1 * -(0.2 + 0.6 + 0.3) / 3
+    )
     assert r.total == pytest.approx(expected)
-    assert r.components["foot_force_left"] == pytest.approx(-0.4 * 0.9)
+    assert r.components["foot_force_left"] == pytest.approx(-0.4 * 0.9 / 2)
     assert r.components["foot_speed_left"] == 0.0
     assert r.components["bias"] == 1.0
 
@@ -113,3 +116,18 @@ def test_perfect_step_earns_the_bias_and_any_cost_lowers_it():
 def test_compose_rejects_duplicate_names():
     with pytest.raises(ValueError, match="twice"):
         compose_reward(1.0, [("a", 1.0, 1.0), ("a", 1.0, 2.0)])
+
+
+@pytest.mark.parametrize("name", sorted(GAITS))
+def test_reward_bounded_by_zero_and_one(name):
+    # The Appendix's stated bound: every step's reward lies in [0, 1], worst measurements
+    # included, so that ending an episode never pays.
+    rng = np.random.default_rng(0)
+    gait = GAITS[name]
+    for phi in rng.uniform(0, 1, 50):
+        coef = gait.expected_coefficients(phi)
+        worst = Measurements((1.0, 1.0), (1.0, 1.0), 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+        for m in (worst, _measurements()):
+            assert 0.0 <= single_gait_reward(coef, m).total <= 1.0
+            for w in (0.0, 0.5, 1.0):
+                assert -1e-12 <= multi_gait_reward(coef, m, w).total <= 1.0

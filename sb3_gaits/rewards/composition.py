@@ -8,8 +8,14 @@ whole cycle with coefficient -1. Group weights follow the Appendix's R_multi:
     E[R_multi] = 0.4 E[R_bipedal] + 0.3 R_cmd + 0.1 R_smooth
                  + 0.1 (omega - 1) q_standing_cost - 0.1 q_hop_sym + 1
 
-A single-gait reward is the same sum without the two transition penalties. Every function
-returns a :class:`RewardBreakdown` whose named components (already weighted, the bias among
+A single-gait reward is the same sum without the two transition penalties.
+
+Group normalization: the Appendix says the 1 - exp(-x) kernels were chosen so that the reward
+is bounded by 0 and 1, and its weights (with beta = 1) sum to 1. That bound holds only if each
+group lies in [-1, 0], so each group is the *mean* of its terms: E[R_bipedal] is averaged over
+the two feet (per foot E[C_frc] + E[C_spd] >= -1), R_cmd and R_smooth over their three
+measurements. The reward of every step then lies in [0, 1], which also means that ending an
+episode early (falling) can never pay. Every function returns a :class:`RewardBreakdown` whose named components (already weighted, the bias among
 them) sum to the total, so an environment can log each one.
 """
 
@@ -103,8 +109,12 @@ def compose_reward(beta: float, terms: Iterable[tuple[str, float, float]]) -> Re
 def bipedal_terms(
     coefficients: ArrayLike, measurements: Measurements, weight: float
 ) -> list[tuple[str, float, float]]:
-    """Terms of weight * E[R_bipedal] (Eq. 2) from E[C] of shape (2, 2): (foot, force/speed)."""
+    """Terms of weight * E[R_bipedal] (Eq. 2) from E[C] of shape (2, 2): (foot, force/speed).
+
+    Averaged over the feet (see the module docstring on group normalization).
+    """
     coefficients = np.asarray(coefficients, dtype=np.float64)
+    weight = weight / len(FOOT_NAMES)
     terms = []
     for foot, foot_name in enumerate(FOOT_NAMES):
         terms.append(
@@ -125,7 +135,8 @@ def bipedal_terms(
 
 
 def command_terms(measurements: Measurements, weight: float) -> list[tuple[str, float, float]]:
-    """Terms of weight * R_cmd: -q_xdot - q_ydot - q_orientation (Sec. IV)."""
+    """Terms of weight * R_cmd: -(q_xdot + q_ydot + q_orientation) / 3 (Sec. IV)."""
+    weight = weight / 3.0
     return [
         ("x_speed", -weight, measurements.x_speed),
         ("y_speed", -weight, measurements.y_speed),
@@ -134,7 +145,8 @@ def command_terms(measurements: Measurements, weight: float) -> list[tuple[str, 
 
 
 def smooth_terms(measurements: Measurements, weight: float) -> list[tuple[str, float, float]]:
-    """Terms of weight * R_smooth: -q_action_diff - q_torque - q_pelvis_acc (Sec. IV)."""
+    """Terms of weight * R_smooth: -(q_action_diff + q_torque + q_pelvis_acc) / 3 (Sec. IV)."""
+    weight = weight / 3.0
     return [
         ("action_diff", -weight, measurements.action_diff),
         ("torque", -weight, measurements.torque),
@@ -143,7 +155,7 @@ def smooth_terms(measurements: Measurements, weight: float) -> list[tuple[str, f
 
 
 def single_gait_reward(
-    coefficients: ArrayLike, measurements: Measurements, weights: RewardWeights = RewardWeights()
+    coefficients: ArrayLike, measurements: Measurements, weights: RewardWeights | None = None
 ) -> RewardBreakdown:
     """E[R] = w_b E[R_bipedal] + w_c R_cmd + w_s R_smooth + beta (Sec. IV, Appendix weights).
 
@@ -152,6 +164,7 @@ def single_gait_reward(
     :param measurements: the q_i of this step.
     :param weights: group weights and bias.
     """
+    weights = weights or RewardWeights()
     return compose_reward(
         weights.beta,
         [
@@ -166,7 +179,7 @@ def multi_gait_reward(
     coefficients: ArrayLike,
     measurements: Measurements,
     locomotion_weight: float,
-    weights: RewardWeights = RewardWeights(),
+    weights: RewardWeights | None = None,
 ) -> RewardBreakdown:
     """E[R_multi] of the Appendix: the single-gait sum plus the transition penalties.
 
@@ -175,6 +188,7 @@ def multi_gait_reward(
     :param locomotion_weight: omega of the commanded swing ratio (:func:`terms.omega`).
     :param weights: group weights and bias.
     """
+    weights = weights or RewardWeights()
     return compose_reward(
         weights.beta,
         [
