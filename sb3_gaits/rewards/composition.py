@@ -15,8 +15,10 @@ is bounded by 0 and 1, and its weights (with beta = 1) sum to 1. That bound hold
 group lies in [-1, 0], so each group is the *mean* of its terms: E[R_bipedal] is averaged over
 the two feet (per foot E[C_frc] + E[C_spd] >= -1), R_cmd and R_smooth over their three
 measurements. The reward of every step then lies in [0, 1], which also means that ending an
-episode early (falling) can never pay. Every function returns a :class:`RewardBreakdown` whose named components (already weighted, the bias among
-them) sum to the total, so an environment can log each one.
+episode early (falling) can never pay.
+
+Every function returns a :class:`RewardBreakdown` whose named components (already weighted, the
+bias among them) sum to the total, so an environment can log each one.
 """
 
 from __future__ import annotations
