@@ -131,3 +131,44 @@ def test_reward_bounded_by_zero_and_one(name):
             assert 0.0 <= single_gait_reward(coef, m).total <= 1.0
             for w in (0.0, 0.5, 1.0):
                 assert -1e-12 <= multi_gait_reward(coef, m, w).total <= 1.0
+
+
+def test_step_measurements_match_the_per_term_kernels():
+    from sb3_gaits.rewards import step_measurements
+
+    rng = np.random.default_rng(3)
+    for omega_value in (1.0, 0.3):
+        force, vel = rng.normal(size=(2, 3)) * 15, rng.normal(size=(2, 3))
+        command, pelvis_vel = rng.normal(size=2), rng.normal(size=3)
+        quat = rng.normal(size=4)
+        quat /= np.linalg.norm(quat)
+        target = np.array([1.0, 0, 0, 0])
+        action, prev = rng.uniform(-1, 1, 30), rng.uniform(-1, 1, 30)
+        torque, ang, acc = rng.normal(size=10) * 5, rng.normal(size=3), rng.normal(size=3) * 3
+        q = step_measurements(
+            force,
+            vel,
+            command,
+            pelvis_vel,
+            quat,
+            target,
+            action,
+            prev,
+            torque,
+            ang,
+            acc,
+            omega_value,
+        )
+        expected = [
+            *q_foot_force(force, omega_value),
+            *q_foot_speed(vel, omega_value),
+            q_speed_error(command[0], pelvis_vel[0], omega_value),
+            q_speed_error(command[1], pelvis_vel[1], omega_value),
+            q_orientation(quat, target),
+            q_action_diff(action, prev),
+            q_torque(torque),
+            q_pelvis_acc(ang, acc),
+        ]
+        np.testing.assert_allclose(q, expected, rtol=1e-12)
+        m = Measurements.from_array(q)
+        assert m.foot_speed == (q[2], q[3]) and m.pelvis_acc == q[9]

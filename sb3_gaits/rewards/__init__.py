@@ -37,6 +37,7 @@ from sb3_gaits.rewards.terms import (
     q_speed_error,
     q_standing_cost,
     q_torque,
+    step_measurements,
 )
 
 __all__ = [
@@ -68,6 +69,7 @@ __all__ = [
     "q_torque",
     "single_gait_reward",
     "smooth_terms",
+    "step_measurements",
     "symmetric_gait",
     "two_beat_gait",
 ]

@@ -27,7 +27,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from sb3_gaits.rewards.gait import FOOT_NAMES
 
@@ -78,6 +78,14 @@ class Measurements:
     pelvis_acc: float
     hop_symmetry: float = 0.0
     standing_cost: float = 0.0
+
+    @classmethod
+    def from_array(
+        cls, q: NDArray, hop_symmetry: float = 0.0, standing_cost: float = 0.0
+    ) -> Measurements:
+        """From the 10 values of :func:`sb3_gaits.rewards.terms.step_measurements`."""
+        q = q.tolist()
+        return cls((q[0], q[1]), (q[2], q[3]), *q[4:10], hop_symmetry, standing_cost)
 
 
 @dataclass(frozen=True)

@@ -201,6 +201,11 @@ class GaitSpec:
         interpolation in a precomputed table; ``phi`` may be any real (period 1).
         """
         table = self.coefficient_table
+        if isinstance(phi, float):  # the per-step path of the environments
+            position = (phi % 1.0) * TABLE_SIZE
+            index = min(int(position), TABLE_SIZE - 1)
+            frac = position - index
+            return table[index] * (1.0 - frac) + table[index + 1] * frac
         position = np.mod(np.asarray(phi, dtype=np.float64), 1.0) * TABLE_SIZE
         index = np.minimum(position.astype(np.intp), TABLE_SIZE - 1)
         frac = (position - index)[..., None, None]
@@ -222,6 +227,17 @@ class GaitSpec:
     def duty_factor(self) -> NDArray[np.float64]:
         """Commanded share of the cycle in stance, per foot, shape (2,)."""
         return 1.0 - np.array([sum(p.length for p in seq if p.is_swing) for seq in self.phases])
+
+    def mirrored(self) -> GaitSpec:
+        """The left-right mirror image: the feet swap their phases and offsets."""
+        return GaitSpec(
+            (self.phases[1], self.phases[0]),
+            self.theta_right,
+            self.theta_left,
+            self.kappa,
+            self.period,
+            f"{self.name}_mirrored",
+        )
 
     def with_offsets(self, theta_left: float, theta_right: float) -> GaitSpec:
         """The same phases with other cycle offsets."""

@@ -13,6 +13,16 @@ from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
+# Rates k of the kernels 1 - exp(-k x), Appendix table. One place, shared by the per-term
+# functions below and by the one-call :func:`step_measurements` the environments use.
+FORCE_RATE = 1.0 / 100.0  # times omega, on ||f||^2
+SPEED_RATE = 2.0  # times omega, on ||v||^2
+VELOCITY_ERROR_RATE = 2.0  # times omega, on |v_des - v|
+ORIENTATION_RATE = 3.0  # on 1 - (q . q_des)^2
+ACTION_DIFF_RATE = 5.0  # on ||a_t - a_{t-1}||
+TORQUE_RATE = 0.05  # on ||tau||
+PELVIS_ACC_RATE = 0.10  # on ||pelvis_rot|| + ||pelvis_acc||
+
 
 def _norm(x: ArrayLike) -> Array:
     return np.linalg.norm(np.asarray(x, dtype=np.float64), axis=-1)
@@ -32,7 +42,7 @@ def q_foot_force(force: ArrayLike, omega: ArrayLike = 1.0) -> Array:
     :param force: contact force vector(s) of one foot, shape (..., 3).
     :param omega: locomotion weight, see :func:`omega`.
     """
-    return 1.0 - np.exp(-np.asarray(omega) * _norm(force) ** 2 / 100.0)
+    return 1.0 - np.exp(-FORCE_RATE * np.asarray(omega) * _norm(force) ** 2)
 
 
 def q_foot_speed(velocity: ArrayLike, omega: ArrayLike = 1.0) -> Array:
@@ -41,13 +51,13 @@ def q_foot_speed(velocity: ArrayLike, omega: ArrayLike = 1.0) -> Array:
     :param velocity: linear velocity vector(s) of one foot, shape (..., 3).
     :param omega: locomotion weight, see :func:`omega`.
     """
-    return 1.0 - np.exp(-2.0 * np.asarray(omega) * _norm(velocity) ** 2)
+    return 1.0 - np.exp(-SPEED_RATE * np.asarray(omega) * _norm(velocity) ** 2)
 
 
 def q_speed_error(desired: ArrayLike, actual: ArrayLike, omega: ArrayLike = 1.0) -> Array:
     """q_xdot / q_ydot = 1 - exp(-2 * omega * |desired - actual|) (Appendix table), in m/s."""
     error = np.abs(np.asarray(desired, dtype=np.float64) - np.asarray(actual, dtype=np.float64))
-    return 1.0 - np.exp(-2.0 * np.asarray(omega) * error)
+    return 1.0 - np.exp(-VELOCITY_ERROR_RATE * np.asarray(omega) * error)
 
 
 def q_orientation(quat: ArrayLike, quat_desired: ArrayLike) -> Array:
@@ -59,18 +69,18 @@ def q_orientation(quat: ArrayLike, quat_desired: ArrayLike) -> Array:
     :param quat_desired: desired unit quaternion(s), shape (..., 4).
     """
     dot = np.sum(np.asarray(quat, dtype=np.float64) * np.asarray(quat_desired), axis=-1)
-    return 1.0 - np.exp(-3.0 * (1.0 - dot**2))
+    return 1.0 - np.exp(-ORIENTATION_RATE * (1.0 - dot**2))
 
 
 def q_action_diff(action: ArrayLike, previous_action: ArrayLike) -> Array:
     """q_action_diff = 1 - exp(-5 * ||a_t - a_{t-1}||) (Appendix table)."""
     diff = np.asarray(action, dtype=np.float64) - np.asarray(previous_action, dtype=np.float64)
-    return 1.0 - np.exp(-5.0 * _norm(diff))
+    return 1.0 - np.exp(-ACTION_DIFF_RATE * _norm(diff))
 
 
 def q_torque(torque: ArrayLike) -> Array:
     """q_torque = 1 - exp(-0.05 * ||tau||) (Appendix table), joint torques in N*m."""
-    return 1.0 - np.exp(-0.05 * _norm(torque))
+    return 1.0 - np.exp(-TORQUE_RATE * _norm(torque))
 
 
 def q_pelvis_acc(angular_velocity: ArrayLike, linear_acceleration: ArrayLike) -> Array:
@@ -79,7 +89,7 @@ def q_pelvis_acc(angular_velocity: ArrayLike, linear_acceleration: ArrayLike) ->
     :param angular_velocity: pelvis rotational velocity, rad/s, shape (..., 3).
     :param linear_acceleration: pelvis translational acceleration without gravity, m/s^2.
     """
-    return 1.0 - np.exp(-0.1 * (_norm(angular_velocity) + _norm(linear_acceleration)))
+    return 1.0 - np.exp(-PELVIS_ACC_RATE * (_norm(angular_velocity) + _norm(linear_acceleration)))
 
 
 def q_hop_symmetry(err_sym: ArrayLike, theta_left: ArrayLike, theta_right: ArrayLike) -> Array:
@@ -101,3 +111,65 @@ def q_standing_cost(err_sym: ArrayLike, action_diff: ArrayLike) -> Array:
     :param action_diff: the measurement :func:`q_action_diff` of this step.
     """
     return 1.0 - np.exp(-(np.asarray(err_sym, dtype=np.float64) + 20.0 * np.asarray(action_diff)))
+
+
+def step_measurements(
+    foot_force: NDArray,
+    foot_velocity: NDArray,
+    command: NDArray,
+    pelvis_velocity: NDArray,
+    pelvis_orientation: NDArray,
+    target_orientation: NDArray,
+    action: NDArray,
+    previous_action: NDArray,
+    torque: NDArray,
+    angular_velocity: NDArray,
+    linear_acceleration: NDArray,
+    omega: float = 1.0,
+) -> Array:
+    """All Appendix measurements of one step in one vectorized kernel evaluation.
+
+    The same numbers as the per-term functions above (tests check it), a few times faster,
+    because environments evaluate it every step.
+
+    :param foot_force: (2, 3) contact force of the left and right foot, N.
+    :param foot_velocity: (2, 3) linear velocity of each foot, m/s.
+    :param command: desired (vx, vy), m/s.
+    :param pelvis_velocity: pelvis linear velocity (vx, vy, ...), m/s.
+    :param pelvis_orientation: pelvis quaternion (w, x, y, z).
+    :param target_orientation: desired quaternion.
+    :param action: this step's action; ``previous_action`` the last one.
+    :param torque: joint or motor torques, N*m.
+    :param angular_velocity: pelvis rotational velocity, rad/s.
+    :param linear_acceleration: pelvis translational acceleration without gravity, m/s^2.
+    :param omega: locomotion weight, see :func:`omega`.
+    :return: array of 10 q values: force left, force right, speed left, speed right, x speed,
+        y speed, orientation, action difference, torque, pelvis acceleration.
+    """
+    dot = float(np.dot(pelvis_orientation, target_orientation))
+    diff = action - previous_action
+    x = np.empty(10)
+    x[0:2] = np.einsum("ij,ij->i", foot_force, foot_force)
+    x[2:4] = np.einsum("ij,ij->i", foot_velocity, foot_velocity)
+    x[4:6] = np.abs(command[:2] - pelvis_velocity[:2])
+    x[6] = 1.0 - dot * dot
+    x[7] = np.sqrt(np.dot(diff, diff))
+    x[8] = np.sqrt(np.dot(torque, torque))
+    x[9] = np.sqrt(np.dot(angular_velocity, angular_velocity)) + np.sqrt(
+        np.dot(linear_acceleration, linear_acceleration)
+    )
+    rates = np.array(
+        [
+            FORCE_RATE * omega,
+            FORCE_RATE * omega,
+            SPEED_RATE * omega,
+            SPEED_RATE * omega,
+            VELOCITY_ERROR_RATE * omega,
+            VELOCITY_ERROR_RATE * omega,
+            ORIENTATION_RATE,
+            ACTION_DIFF_RATE,
+            TORQUE_RATE,
+            PELVIS_ACC_RATE,
+        ]
+    )
+    return 1.0 - np.exp(-rates * x)

@@ -1,0 +1,483 @@
+"""The base Cassie environment: simulation, PD action, robot observation, commands,
+dynamics randomization and episode end. It knows nothing of gaits: the periodic reward and the
+clock inputs are added by :class:`sb3_gaits.envs.gait_wrapper.PeriodicGaitWrapper`, which reads
+the foot forces and velocities this env measures from ``info``."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from sb3_gaits.envs.cassie_model import load_cassie_model
+from sb3_gaits.envs.layout import ObservationLayout
+from sb3_gaits.envs.randomization import DynamicsRandomizer
+
+LEG_JOINTS = ("hip-roll", "hip-yaw", "hip-pitch", "knee", "foot")
+MOTOR_JOINTS = tuple(f"{side}-{j}" for side in ("left", "right") for j in LEG_JOINTS)
+PASSIVE_JOINTS = ("left-shin", "left-tarsus", "right-shin", "right-tarsus")
+FOOT_BODIES = ("left-foot", "right-foot")
+
+#: Neutral standing pose of the motors (rad), left leg then right; the model's ``home``
+#: keyframe holds the same pose. Hip roll is mirrored between the legs.
+NEUTRAL_POSE = np.array(
+    [0.0045, 0.0, 0.4973, -1.1997, -1.5968, -0.0045, 0.0, 0.4973, -1.1997, -1.5968]
+)
+#: Neutral joint-side PD gains per leg (N*m/rad, N*m*s/rad) of the authors' learn-gains policies.
+NEUTRAL_P_GAIN = np.tile([100.0, 100.0, 88.0, 96.0, 50.0], 2)
+NEUTRAL_D_GAIN = np.tile([10.0, 10.0, 8.0, 9.6, 5.0], 2)
+#: Normalized action 1 moves a target this far from the neutral pose (rad). Hip roll and yaw
+#: need less range than the sagittal joints.
+TARGET_SCALE = np.tile([0.4, 0.4, 1.0, 1.0, 1.0], 2)
+#: Normalized action +-1 scales a gain by 1 +- GAIN_SCALE: gains stay in [0.5, 1.5] x neutral.
+GAIN_SCALE = 0.5
+
+#: Indices of the action / motor vector whose sign flips under left-right mirroring.
+_LATERAL_MOTORS = np.array([0, 1, 5, 6])
+_LEG_SWAP_10 = np.r_[5:10, 0:5]
+_LEG_SWAP_4 = np.array([2, 3, 0, 1])
+
+ROBOT_LAYOUT = ObservationLayout(
+    [
+        ("pelvis_orientation", 4),  # quaternion (w, x, y, z), world frame
+        ("pelvis_angular_velocity", 3),  # rad/s, pelvis frame
+        ("motor_position", 10),  # rad, MOTOR_JOINTS order, with encoder offsets
+        ("motor_velocity", 10),  # rad/s
+        ("passive_position", 4),  # rad, PASSIVE_JOINTS order, with encoder offsets
+        ("passive_velocity", 4),  # rad/s
+        ("command", 2),  # desired (vx, vy), m/s, heading frame = world x
+    ]
+)
+
+PHYSICS_PRESETS = {"2kHz": 0.0005, "1kHz": 0.001}
+
+
+class CassieEnv(gym.Env):
+    """Menagerie's Cassie with PD control at the physics rate and a policy at 40 Hz.
+
+    ## Action space
+
+    ``Box(-1, 1, (30,))`` (``(10,)`` with ``learn_gains=False``), clipped:
+
+    | index | meaning | scaling |
+    | --- | --- | --- |
+    | 0-9 | motor position targets, ``MOTOR_JOINTS`` order | ``NEUTRAL_POSE + TARGET_SCALE * a`` |
+    | 10-19 | P-gain deltas | ``NEUTRAL_P_GAIN * (1 + GAIN_SCALE * a)`` |
+    | 20-29 | D-gain deltas | ``NEUTRAL_D_GAIN * (1 + GAIN_SCALE * a)`` |
+
+    A zero action holds the neutral pose with neutral gains. PD runs inside MuJoCo at the
+    physics rate (general actuators whose gain and bias are set once per policy step), so a
+    step is one ``mj_step(..., nstep=frame_skip)`` call; joint torque is
+    ``P (target - q) - D qdot``, clipped at each motor's torque limit through its gear ratio.
+    A non-finite action or one of the wrong shape raises ``ValueError`` before anything is
+    simulated.
+
+    ## Observation space
+
+    ``Box(-inf, inf, (37,), float32)``, laid out by ``ROBOT_LAYOUT``: pelvis orientation
+    (4), pelvis angular velocity (3), motor positions (10) and velocities (10), passive shin and
+    tarsus positions (4) and velocities (4), the commanded (vx, vy) (2).
+
+    ## Reward
+
+    Zero: the reward is composed by the gait wrapper from what ``info`` reports each step:
+    ``foot_force`` (2, 3) summed contact force on each foot, N, world frame;
+    ``foot_velocity`` (2, 3) linear velocity of each foot body, m/s; ``foot_position`` (2, 3)
+    each foot relative to the pelvis in the heading frame; ``pelvis_velocity`` (3,) world;
+    ``pelvis_orientation`` (4,); ``target_orientation`` (4,) (straight ahead);
+    ``pelvis_angular_velocity`` (3,); ``pelvis_acceleration`` (3,), world, finite difference
+    over the step (no gravity); ``motor_torque`` (10,) motor-side torque, N*m; ``action`` and
+    ``previous_action``; ``command`` (2,); ``dt`` the simulated seconds of the step.
+
+    ## Episode end
+
+    Terminated when the pelvis is less than ``min_pelvis_height`` above the floor, tilts more
+    than ``max_tilt`` from upright (``info["fell"] = True``), or the physics misbehaves: a
+    MuJoCo warning or a non-finite state (``info["physics_error"] = True``; the observation is
+    then the last finite one). Truncation (300 steps by default) is the registered
+    ``TimeLimit``'s.
+
+    ## Arguments
+
+    | argument | default | meaning |
+    | --- | --- | --- |
+    | ``learn_gains`` | True | 30-dim actions with PD-gain deltas, else 10-dim targets |
+    | ``dynamics_randomization`` | True | Table I ranges, redrawn every reset |
+    | ``command`` | None | fixed (vx, vy) in m/s; None samples one per episode |
+    | ``command_range`` | ((0.0, 2.0), (-0.3, 0.3)) | uniform ranges of vx and vy |
+    | ``zero_command_prob`` | 0.1 | share of episodes commanded to stand still |
+    | ``reset_noise_scale`` | 0.02 | uniform noise on motor joints (rad) and velocities |
+    | ``physics_dt`` | 0.0005 | physics timestep (s), or a preset name ``"2kHz"``, ``"1kHz"`` |
+    | ``policy_rate`` | 40.0 | policy steps per second; ``frame_skip = 1 / (rate * dt)`` |
+    | ``min_pelvis_height`` | 0.55 | fall height above the floor, m |
+    | ``max_tilt`` | 0.35 | fall tilt of the pelvis from upright, rad (20 deg) |
+    | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
+    | ``width``, ``height`` | 480, 360 | ``rgb_array`` frame size |
+
+    A 1 kHz physics step (``physics_dt="1kHz"``) halves the cost of a policy step; PD then
+    runs at 1 kHz, which the model stays stable at, but contacts and the PD loop are coarser
+    than the paper's 2 kHz.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 40}
+
+    def __init__(
+        self,
+        learn_gains: bool = True,
+        dynamics_randomization: bool = True,
+        command: tuple[float, float] | None = None,
+        command_range: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 2.0), (-0.3, 0.3)),
+        zero_command_prob: float = 0.1,
+        reset_noise_scale: float = 0.02,
+        physics_dt: float | str = 0.0005,
+        policy_rate: float = 40.0,
+        min_pelvis_height: float = 0.55,
+        max_tilt: float = 0.35,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+    ):
+        if isinstance(physics_dt, str):
+            if physics_dt not in PHYSICS_PRESETS:
+                raise ValueError(
+                    f"unknown physics preset {physics_dt!r}; valid presets are "
+                    f"{', '.join(PHYSICS_PRESETS)} or a timestep in seconds"
+                )
+            physics_dt = PHYSICS_PRESETS[physics_dt]
+        if not (physics_dt > 0 and policy_rate > 0):
+            raise ValueError("physics_dt and policy_rate must be positive")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"unknown render_mode {render_mode!r}; valid modes are "
+                f"{', '.join(self.metadata['render_modes'])} or None"
+            )
+        if command is not None:
+            command = np.asarray(command, dtype=np.float64)
+            if command.shape != (2,) or not np.all(np.isfinite(command)):
+                raise ValueError(f"command must be a finite (vx, vy) pair, got {command!r}")
+
+        self.learn_gains = bool(learn_gains)
+        self.fixed_command = command
+        self.command_range = np.asarray(command_range, dtype=np.float64)
+        self.zero_command_prob = float(zero_command_prob)
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.min_pelvis_height = float(min_pelvis_height)
+        self.max_tilt = float(max_tilt)
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+
+        self.model = load_cassie_model()
+        self.model.opt.timestep = float(physics_dt)
+        self._gear = self.model.actuator_gear[:, 0].copy()
+        self._make_pd_actuators()
+        self.data = mujoco.MjData(self.model)
+        self.nominal_frame_skip = max(1, round(1.0 / (policy_rate * physics_dt)))
+        self.frame_skip = self.nominal_frame_skip
+        self.metadata = {**self.metadata, "render_fps": policy_rate}
+        self.randomizer = DynamicsRandomizer(self.model, enabled=dynamics_randomization)
+
+        m = self.model
+        self._motor_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in MOTOR_JOINTS])
+        self._motor_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in MOTOR_JOINTS])
+        self._passive_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in PASSIVE_JOINTS])
+        self._passive_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in PASSIVE_JOINTS])
+        self._foot_body = np.array([m.body(n).id for n in FOOT_BODIES])
+        self._geom_body = m.geom_bodyid.copy()
+        self._pelvis = m.body("cassie-pelvis").id
+        self._floor = m.geom("floor").id
+        self._home_qpos = m.key_qpos[m.key("home").id].copy()
+        self._build_state_mirror()
+
+        n_act = 30 if self.learn_gains else 10
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
+        self.observation_layout = ROBOT_LAYOUT
+        self.observation_space = spaces.Box(-np.inf, np.inf, (ROBOT_LAYOUT.size,), dtype=np.float32)
+        self.command = np.zeros(2)
+        self.encoder_offset = np.zeros(14)
+        self._action = np.zeros(n_act)
+        self._last_obs = np.zeros(ROBOT_LAYOUT.size, dtype=np.float32)
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer = None
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        self._camera.trackbodyid = self._pelvis
+        self._camera.distance, self._camera.elevation, self._camera.azimuth = 3.0, -15.0, 120.0
+
+    # --- model setup ---------------------------------------------------------------------------
+    def _make_pd_actuators(self) -> None:
+        """Turn the motors into PD servos whose gains the action sets (see class docstring)."""
+        m = self.model
+        torque_limit = m.actuator_ctrlrange.copy()  # motor-side torque, N*m
+        m.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
+        m.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
+        m.actuator_ctrllimited[:] = 0
+        m.actuator_forcelimited[:] = 1
+        m.actuator_forcerange[:] = torque_limit
+        self._set_gains()
+
+    def _set_gains(self, p_scale: NDArray | float = 1.0, d_scale: NDArray | float = 1.0) -> None:
+        """Set the servos to ``p_scale`` x neutral P and ``d_scale`` x neutral D gains."""
+        # Motor force = P/g * target - P/g^2 * (g q) - D/g^2 * (g qdot), so that the joint torque
+        # g * force = P (target - q) - D qdot.
+        g = self._gear
+        self.model.actuator_gainprm[:, 0] = NEUTRAL_P_GAIN / g * p_scale
+        self.model.actuator_biasprm[:, 1] = -NEUTRAL_P_GAIN / g**2 * p_scale
+        self.model.actuator_biasprm[:, 2] = -NEUTRAL_D_GAIN / g**2 * d_scale
+
+    # --- gymnasium API -------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        sample = self.randomizer.sample(rng)
+        self.frame_skip = max(1, round(self.nominal_frame_skip / sample.rate_factor))
+        self.encoder_offset = sample.encoder_offset
+
+        d = self.data
+        # Derived constants (subtree masses, inverse weights) must follow the drawn masses;
+        # mj_setConst works at qpos0 in d, so it runs before the state is set.
+        mujoco.mj_setConst(self.model, d)
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[:] = self._home_qpos
+        noise = self.reset_noise_scale
+        d.qpos[self._motor_qpos] += rng.uniform(-noise, noise, 10)
+        d.qvel[:] = rng.uniform(-noise, noise, self.model.nv)
+        d.qpos[2] += self.randomizer.floor_height_below(d.qpos[0], d.qpos[1])
+        mujoco.mj_forward(self.model, d)
+
+        self.command = self._sample_command(rng)
+        self._action = np.zeros(self.action_space.shape[0])
+        self._set_gains()
+        d.ctrl[:] = NEUTRAL_POSE - self.encoder_offset[:10]
+        self._pelvis_velocity = d.qvel[0:3].copy()
+        self._last_obs = self._observe()
+        info = self._info(np.zeros(3), self._action, fell=False, physics_error=False)
+        info["dynamics"] = sample.describe()
+        return self._last_obs.copy(), info
+
+    def _sample_command(self, rng: np.random.Generator) -> NDArray[np.float64]:
+        if self.fixed_command is not None:
+            return self.fixed_command.copy()
+        if rng.random() < self.zero_command_prob:
+            return np.zeros(2)
+        return rng.uniform(self.command_range[:, 0], self.command_range[:, 1])
+
+    def step(self, action):
+        action = self._check_action(action)
+        previous_action = self._action
+        self._action = action
+
+        targets = NEUTRAL_POSE + TARGET_SCALE * action[:10]
+        if self.learn_gains:
+            self._set_gains(1.0 + GAIN_SCALE * action[10:20], 1.0 + GAIN_SCALE * action[20:30])
+        # The robot's PD acts on encoder readings: an offset encoder shifts where it holds.
+        d = self.data
+        d.ctrl[:] = targets - self.encoder_offset[:10]
+        d.warning.number[:] = 0
+        mujoco.mj_step(self.model, d, nstep=self.frame_skip)
+
+        physics_error = bool(d.warning.number.any()) or not (
+            np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
+        )
+        dt = self.frame_skip * self.model.opt.timestep
+        if physics_error:
+            acceleration = np.zeros(3)
+            fell = False
+        else:
+            velocity = d.qvel[0:3].copy()
+            acceleration = (velocity - self._pelvis_velocity) / dt
+            self._pelvis_velocity = velocity
+            self._last_obs = self._observe()
+            fell = self._has_fallen()
+        info = self._info(acceleration, previous_action, fell=fell, physics_error=physics_error)
+        info["dt"] = dt
+        if self.render_mode == "human":
+            self.render()
+        return self._last_obs.copy(), 0.0, fell or physics_error, False, info
+
+    def _check_action(self, action) -> NDArray[np.float64]:
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape:
+            raise ValueError(
+                f"action has shape {action.shape}, expected {self.action_space.shape} "
+                f"({'targets and PD gains' if self.learn_gains else 'targets only'})"
+            )
+        if not np.isfinite(action).all():
+            raise ValueError(
+                f"action has non-finite entries at {np.flatnonzero(~np.isfinite(action))}"
+            )
+        return np.clip(action, -1.0, 1.0)
+
+    # --- measurements ---------------------------------------------------------------------------
+    def _observe(self) -> NDArray[np.float32]:
+        d = self.data
+        joint_offset = self.encoder_offset
+        return np.concatenate(
+            [
+                d.qpos[3:7],
+                d.qvel[3:6],
+                d.qpos[self._motor_qpos] + joint_offset[:10],
+                d.qvel[self._motor_qvel],
+                d.qpos[self._passive_qpos] + joint_offset[10:],
+                d.qvel[self._passive_qvel],
+                self.command,
+            ]
+        ).astype(np.float32)
+
+    def _has_fallen(self) -> bool:
+        d = self.data
+        height = d.qpos[2] - self.randomizer.floor_height_below(d.qpos[0], d.qpos[1])
+        w, x, y, z = d.qpos[3:7]
+        cos_tilt = 1.0 - 2.0 * (x * x + y * y)  # pelvis z axis . world z
+        return bool(height < self.min_pelvis_height or cos_tilt < math.cos(self.max_tilt))
+
+    def foot_forces(self) -> NDArray[np.float64]:
+        """Summed contact force on each foot (N, world frame), shape (2, 3)."""
+        m, d = self.model, self.data
+        forces = np.zeros((2, 3))
+        if d.ncon == 0:
+            return forces
+        bodies = self._geom_body[d.contact.geom]  # (ncon, 2)
+        frames = d.contact.frame
+        wrench = np.zeros(6)
+        for foot, body in enumerate(self._foot_body):
+            for i in np.flatnonzero((bodies == body).any(axis=1)):
+                mujoco.mj_contactForce(m, d, i, wrench)
+                # In the contact frame (normal first) the force acts on geom2, from geom1.
+                world = frames[i].reshape(3, 3).T @ wrench[:3]
+                forces[foot] += world if bodies[i, 1] == body else -world
+        return forces
+
+    def foot_velocities(self) -> NDArray[np.float64]:
+        """Linear velocity of each foot body (m/s, world frame), shape (2, 3)."""
+        out = np.zeros((2, 3))
+        res = np.zeros(6)
+        for foot, body in enumerate(self._foot_body):
+            mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, body, res, 0)
+            out[foot] = res[3:]
+        return out
+
+    def _foot_positions(self) -> NDArray[np.float64]:
+        """Feet relative to the pelvis, in the pelvis heading (yaw-only) frame, shape (2, 3)."""
+        d = self.data
+        w, x, y, z = d.qpos[3:7]
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        c, s = math.cos(yaw), math.sin(yaw)
+        heading = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        return (d.xpos[self._foot_body] - d.qpos[0:3]) @ heading.T
+
+    def _info(self, acceleration, previous_action, *, fell: bool, physics_error: bool) -> dict:
+        d = self.data
+        return {
+            "foot_force": self.foot_forces(),
+            "foot_velocity": self.foot_velocities(),
+            "foot_position": self._foot_positions(),
+            "pelvis_velocity": d.qvel[0:3].copy(),
+            "pelvis_orientation": d.qpos[3:7].copy(),
+            "target_orientation": np.array([1.0, 0.0, 0.0, 0.0]),
+            "pelvis_angular_velocity": d.qvel[3:6].copy(),
+            "pelvis_acceleration": acceleration,
+            "motor_torque": d.actuator_force.copy(),
+            "action": self._action.copy(),
+            "previous_action": np.asarray(previous_action, dtype=np.float64).copy(),
+            "command": self.command.copy(),
+            "dt": 0.0,
+            "fell": fell,
+            "physics_error": physics_error,
+        }
+
+    # --- mirroring -------------------------------------------------------------------------------
+    def _build_state_mirror(self) -> None:
+        """Index maps and signs of the full-state mirror (see :meth:`mirror_state`)."""
+        m = self.model
+        qpos_perm, qpos_sign = np.arange(m.nq), np.ones(m.nq)
+        qvel_perm, qvel_sign = np.arange(m.nv), np.ones(m.nv)
+        qpos_sign[[1, 4, 6]] = -1  # pelvis y; quaternion x and z
+        qvel_sign[[1, 3, 5]] = -1  # pelvis vy; angular velocity x and z
+        for j in range(m.njnt):
+            name = m.joint(j).name
+            if not name.startswith(("left-", "right-")):
+                continue
+            side, other = ("left-", "right-") if name.startswith("left-") else ("right-", "left-")
+            k = m.joint(other + name[len(side) :]).id
+            pa, pb, va, vb = m.jnt_qposadr[j], m.jnt_qposadr[k], m.jnt_dofadr[j], m.jnt_dofadr[k]
+            if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
+                qpos_perm[pa : pa + 4] = np.arange(pb, pb + 4)
+                qpos_sign[pa : pa + 4] = [1, -1, -1, 1]
+                qvel_perm[va : va + 3] = np.arange(vb, vb + 3)
+                qvel_sign[va : va + 3] = [-1, -1, 1]
+            else:
+                flip = -1.0 if name.endswith(("hip-roll", "hip-yaw")) else 1.0
+                qpos_perm[pa], qpos_sign[pa] = pb, flip
+                qvel_perm[va], qvel_sign[va] = vb, flip
+        self._state_mirror = (qpos_perm, qpos_sign, qvel_perm, qvel_sign)
+
+    def mirror_state(self, qpos: NDArray, qvel: NDArray) -> tuple[NDArray, NDArray]:
+        """Mirror image of a full MuJoCo state across the pelvis sagittal plane.
+
+        Legs swap; hip roll and yaw flip sign; the Achilles ball joints map (w, x, y, z) to
+        (w, -x, -y, z). Found by matching forward kinematics of mirrored poses; exact up to the
+        model's own left-right asymmetry (about 0.2 mm in body positions).
+        """
+        qpos_perm, qpos_sign, qvel_perm, qvel_sign = self._state_mirror
+        return np.asarray(qpos)[qpos_perm] * qpos_sign, np.asarray(qvel)[qvel_perm] * qvel_sign
+
+    @staticmethod
+    def mirror_robot_observation(obs: NDArray) -> NDArray:
+        """Left-right mirror image of (batched) robot observations, ``ROBOT_LAYOUT`` order."""
+        obs = np.asarray(obs)
+        out = obs.copy()
+        L = ROBOT_LAYOUT
+        q = L["pelvis_orientation"]
+        out[..., q.start + 1] *= -1  # (w, x, y, z) -> (w, -x, y, -z)
+        out[..., q.start + 3] *= -1
+        w = L["pelvis_angular_velocity"]
+        out[..., w.start] *= -1  # (wx, wy, wz) -> (-wx, wy, -wz)
+        out[..., w.start + 2] *= -1
+        for name in ("motor_position", "motor_velocity"):
+            block = obs[..., L[name]][..., _LEG_SWAP_10].copy()
+            block[..., _LATERAL_MOTORS] *= -1
+            out[..., L[name]] = block
+        for name in ("passive_position", "passive_velocity"):
+            out[..., L[name]] = obs[..., L[name]][..., _LEG_SWAP_4]
+        out[..., L["command"].start + 1] *= -1  # vy
+        return out
+
+    def mirror_action(self, action: NDArray) -> NDArray:
+        """Left-right mirror image of (batched) normalized actions: legs swap, hip roll and yaw
+        targets flip sign, gains swap without a sign change."""
+        action = np.asarray(action)
+        out = np.empty_like(action)
+        for start in range(0, action.shape[-1], 10):
+            block = action[..., start : start + 10][..., _LEG_SWAP_10].copy()
+            if start == 0:
+                block[..., _LATERAL_MOTORS] *= -1
+            out[..., start : start + 10] = block
+        return out
+
+    # --- rendering -------------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._renderer.update_scene(self.data, camera=self._camera)
+            return self._renderer.render()
+        if self.render_mode == "human":
+            if self._viewer is None:
+                from mujoco import viewer
+
+                self._viewer = viewer.launch_passive(self.model, self.data)
+            self._viewer.sync()
+        return None
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

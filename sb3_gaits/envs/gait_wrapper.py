@@ -1,0 +1,181 @@
+"""The gait layer: clock and phase-ratio observations and the periodic reward, for any biped.
+
+:class:`PeriodicGaitWrapper` sees feet, not joints: it reads the measurements its inner env
+reports in ``info`` (``foot_force``, ``foot_velocity``, ``pelvis_velocity``, ...; see
+:class:`sb3_gaits.envs.cassie.CassieEnv`), and it uses the inner env's
+``observation_layout`` (with a ``command`` block), ``command`` attribute,
+``mirror_robot_observation`` and ``mirror_action``. Another biped that offers the same serves
+as well.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from sb3_gaits.envs.layout import ObservationLayout
+from sb3_gaits.rewards import (
+    GaitSpec,
+    Measurements,
+    RewardBreakdown,
+    RewardWeights,
+    make_gait,
+    single_gait_reward,
+    step_measurements,
+)
+from sb3_gaits.rewards import omega as locomotion_weight
+
+
+class PeriodicGaitWrapper(gym.Wrapper):
+    """Adds the paper's gait inputs and E[R] to a biped env that measures its feet.
+
+    ## Observation
+
+    The inner observation, then ``ratios`` (2 * n_phases: the left foot's phase ratios, then
+    the right foot's) and ``clock`` (2: sin(2 pi (phi + theta_left)), sin(2 pi (phi +
+    theta_right))). ``observation_layout`` names every slice.
+
+    ## Reward
+
+    ``E[R] = beta + w_bipedal E[R_bipedal] + w_cmd R_cmd + w_smooth R_smooth`` (paper Sec. IV,
+    Appendix weights; see :mod:`sb3_gaits.rewards.composition`), in [0, 1] every step. Each
+    weighted component is in ``info`` as ``reward_<name>`` and they sum to the reward. The
+    measurements use omega of the gait's swing ratio (about 1 for locomotion, 0 for standing).
+    When the inner env reports a fall or a physics error, the reward is 0.
+
+    ## Cycle time
+
+    phi starts at 0 (or uniformly at random with ``random_start_phase``) and advances by the
+    simulated seconds of each step (``info["dt"]``) over the gait period, so execution-rate
+    jitter is seen by the clock.
+
+    :param env: the biped env.
+    :param gait: a preset name (``sb3_gaits.GAITS``) or a :class:`GaitSpec`.
+    :param weights: reward group weights and bias.
+    :param random_start_phase: start each episode at a random cycle time.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        gait: str | GaitSpec = "walk",
+        weights: RewardWeights | None = None,
+        random_start_phase: bool = True,
+    ):
+        super().__init__(env)
+        self.gait = make_gait(gait)
+        self._omega = float(locomotion_weight(self.gait.swing_ratio))
+        self.weights = weights or RewardWeights()
+        self.random_start_phase = bool(random_start_phase)
+        self.phi = 0.0
+        self._n_phases = self.gait.ratios.shape[1]
+        inner_layout: ObservationLayout = env.get_wrapper_attr("observation_layout")
+        self.observation_layout = inner_layout.extended(
+            [("ratios", 2 * self._n_phases), ("clock", 2)]
+        )
+        self.observation_space = spaces.Box(
+            -np.inf, np.inf, (self.observation_layout.size,), dtype=np.float32
+        )
+
+    # --- gait state ------------------------------------------------------------------------------
+    def set_gait(self, gait: str | GaitSpec) -> None:
+        """Switch the commanded gait (same number of phases per foot, so the layout holds)."""
+        gait = make_gait(gait)
+        if gait.ratios.shape[1] != self._n_phases:
+            raise ValueError(
+                f"this env observes {self._n_phases} phases per foot; gait {gait.name!r} has "
+                f"{gait.ratios.shape[1]}"
+            )
+        self.gait = gait
+        self._omega = float(locomotion_weight(gait.swing_ratio))
+
+    def _gait_observation(self) -> NDArray[np.float32]:
+        return np.concatenate([self.gait.ratios.ravel(), self.gait.clock(self.phi)]).astype(
+            np.float32
+        )
+
+    # --- gymnasium API ----------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.phi = float(self.np_random.random()) if self.random_start_phase else 0.0
+        self._on_reset(info)
+        info["phi"] = self.phi
+        return self._full_observation(obs), info
+
+    def _full_observation(self, robot_obs: NDArray) -> NDArray[np.float32]:
+        obs = np.concatenate([robot_obs, self._gait_observation()])
+        # A subclass hook may have changed the command after the inner env observed it.
+        obs[self.observation_layout["command"]] = self.env.unwrapped.command
+        return obs
+
+    def _on_reset(self, info: dict) -> None:
+        """Hook for subclasses that draw a new gait per episode."""
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        breakdown = self._reward(info)
+        if info.get("fell") or info.get("physics_error"):
+            breakdown = RewardBreakdown(0.0, dict.fromkeys(breakdown.components, 0.0))
+        for name, value in breakdown.components.items():
+            info[f"reward_{name}"] = value
+        info["phi"] = self.phi
+        # The reward is for the cycle time the step was taken at; then the clock moves on.
+        self.phi = (self.phi + info["dt"] / self.gait.period) % 1.0
+        self._after_step(info)
+        return (
+            self._full_observation(obs),
+            breakdown.total,
+            terminated,
+            truncated,
+            info,
+        )
+
+    def _after_step(self, info: dict) -> None:
+        """Hook for subclasses that switch gaits mid-episode."""
+
+    # --- reward -----------------------------------------------------------------------------------
+    def measurements(self, info: dict) -> Measurements:
+        """The q_i of one step from the inner env's ``info`` (paper Appendix table)."""
+        q = step_measurements(
+            info["foot_force"],
+            info["foot_velocity"],
+            info["command"],
+            info["pelvis_velocity"],
+            info["pelvis_orientation"],
+            info["target_orientation"],
+            info["action"],
+            info["previous_action"],
+            info["motor_torque"],
+            info["pelvis_angular_velocity"],
+            info["pelvis_acceleration"],
+            self._omega,
+        )
+        return Measurements.from_array(q)
+
+    def _reward(self, info: dict) -> RewardBreakdown:
+        coefficients = self.gait.expected_coefficients(self.phi)
+        return single_gait_reward(coefficients, self.measurements(info), self.weights)
+
+    # --- mirroring -------------------------------------------------------------------------------
+    def mirror_observation(self, obs: NDArray) -> NDArray:
+        """Left-right mirror image of (batched) observations: the inner env mirrors the robot
+        part; the two feet's ratios and clocks swap."""
+        obs = np.asarray(obs)
+        out = obs.copy()
+        robot = slice(0, self.observation_layout["ratios"].start)
+        out[..., robot] = self.env.get_wrapper_attr("mirror_robot_observation")(obs[..., robot])
+        ratios = self.observation_layout["ratios"]
+        r = obs[..., ratios]
+        n = self._n_phases
+        out[..., ratios] = np.concatenate([r[..., n:], r[..., :n]], axis=-1)
+        clock = self.observation_layout["clock"]
+        out[..., clock] = obs[..., clock][..., ::-1]
+        return out
+
+    def mirror_action(self, action: NDArray) -> NDArray:
+        """Left-right mirror image of (batched) actions (the inner env's map)."""
+        return self.env.get_wrapper_attr("mirror_action")(action)

@@ -1,0 +1,359 @@
+import os
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import sb3_gaits
+from sb3_gaits.envs import ENV_IDS, CassieEnv
+from sb3_gaits.envs.cassie import (
+    GAIN_SCALE,
+    NEUTRAL_D_GAIN,
+    NEUTRAL_P_GAIN,
+    NEUTRAL_POSE,
+    TARGET_SCALE,
+)
+from sb3_gaits.rewards import GAITS
+
+pytestmark = pytest.mark.skipif(
+    not os.environ.get("MENAGERIE_ROOT"), reason="no offline Cassie model (MENAGERIE_ROOT)"
+)
+
+
+def run(env, actions, seed=0):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, reward, terminated, truncated, info = env.step(a)
+        out.append(obs)
+        if terminated or truncated:
+            break
+    return np.array(out)
+
+
+def test_registered_ids():
+    assert {"CassieGait-v0", "CassieMultiGait-v0", "CassieWalk-v0", "CassieSkip-v0"} <= set(ENV_IDS)
+    assert set(ENV_IDS) <= set(gym.registry)
+    env = gym.make("CassieGait-v0")
+    assert env.spec.max_episode_steps == 300
+    env.close()
+
+
+def test_make_with_module_prefix_imports_the_plugin():
+    env = gym.make("sb3_gaits:CassieGait-v0", gait="skip")
+    assert env.get_wrapper_attr("gait") is GAITS["skip"]
+    assert env.observation_space.shape == (37 + 8 + 2,)
+    env.close()
+
+
+@pytest.mark.parametrize(
+    "env_id,kwargs",
+    [("CassieGait-v0", {"gait": g}) for g in GAITS]
+    + [("CassieMultiGait-v0", {}), ("CassieHop-v0", {})],
+)
+def test_check_env(env_id, kwargs):
+    from gymnasium.utils.env_checker import check_env as gym_check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id, **kwargs)
+    gym_check_env(env, skip_render_check=True)
+    sb3_check_env(env, warn=True)
+    env.close()
+
+
+def test_unknown_gait_lists_valid_names():
+    with pytest.raises(ValueError, match="valid gaits are gallop, hop, run, skip, stand, walk"):
+        gym.make("CassieGait-v0", gait="moonwalk")
+
+
+def test_seeding_is_deterministic():
+    env = gym.make("CassieGait-v0", gait="walk")
+    actions = np.random.default_rng(0).uniform(-0.5, 0.5, (40, 30))
+    a, b = run(env, actions, seed=7), run(env, actions, seed=7)
+    np.testing.assert_array_equal(a, b)
+    c = run(env, actions, seed=8)
+    assert a.shape != c.shape or not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
+def test_reward_components_sum_to_reward_and_stay_in_unit_interval(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=1)
+    rng = np.random.default_rng(1)
+    for _ in range(60):
+        _, reward, terminated, truncated, info = env.step(rng.uniform(-0.3, 0.3, 30))
+        components = {k: v for k, v in info.items() if k.startswith("reward_")}
+        assert "reward_foot_force_left" in components and "reward_bias" in components
+        assert sum(components.values()) == pytest.approx(reward, abs=1e-12)
+        assert 0.0 <= reward <= 1.0
+        assert isinstance(reward, float)
+        if terminated or truncated:
+            env.reset()
+    if env_id == "CassieMultiGait-v0":
+        assert {"reward_standing_cost", "reward_hop_symmetry"} <= set(info)
+
+
+def test_upright_robot_earns_more_than_a_fallen_one():
+    # Falling must never pay: a step's reward is >= 0 and a fall ends the episode, and the
+    # reward of the neutral robot in its first steps is well above zero.
+    env = gym.make("CassieGait-v0", gait="walk", dynamics_randomization=False)
+    env.reset(seed=0)
+    _, reward, terminated, _, _ = env.step(np.zeros(30))
+    assert not terminated and reward > 0.5
+
+
+def test_zero_action_holds_neutral_pose_and_gains():
+    env = CassieEnv(dynamics_randomization=False)
+    env.reset(seed=0)
+    env.step(np.zeros(30))
+    m = env.model
+    np.testing.assert_allclose(env.data.ctrl, NEUTRAL_POSE)
+    np.testing.assert_allclose(m.actuator_gainprm[:, 0] * m.actuator_gear[:, 0], NEUTRAL_P_GAIN)
+    np.testing.assert_allclose(
+        -m.actuator_biasprm[:, 2] * m.actuator_gear[:, 0] ** 2, NEUTRAL_D_GAIN
+    )
+
+
+def test_pd_law_and_torque_limits():
+    env = CassieEnv(dynamics_randomization=False)
+    env.reset(seed=0)
+    action = np.random.default_rng(0).uniform(-1, 1, 30)
+    env.step(action)
+    m, d = env.model, env.data
+    mujoco.mj_forward(m, d)
+    q, qd = d.qpos[env._motor_qpos], d.qvel[env._motor_qvel]
+    p = NEUTRAL_P_GAIN * (1 + GAIN_SCALE * action[10:20])
+    dg = NEUTRAL_D_GAIN * (1 + GAIN_SCALE * action[20:30])
+    target = NEUTRAL_POSE + TARGET_SCALE * action[:10]
+    limit = m.actuator_ctrlrange[:, 1] * m.actuator_gear[:, 0]
+    expected = np.clip(p * (target - q) - dg * qd, -limit, limit)
+    np.testing.assert_allclose(
+        d.actuator_force * m.actuator_gear[:, 0], expected, rtol=1e-9, atol=1e-9
+    )
+    assert np.all(p > 0) and np.all(dg > 0)
+
+
+def test_learn_gains_false_gives_ten_targets():
+    env = gym.make("CassieGait-v0", learn_gains=False)
+    assert env.action_space.shape == (10,)
+    env.reset(seed=0)
+    env.step(np.zeros(10))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(30))
+
+
+def test_actions_are_clipped():
+    env = CassieEnv(dynamics_randomization=False)
+    a = run(env, [np.full(30, 5.0)] * 3)
+    b = run(env, [np.full(30, 1.0)] * 3)
+    np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize(
+    "bad", [np.full(30, np.nan), np.zeros(29), np.zeros((2, 30)), np.r_[np.zeros(29), np.inf]]
+)
+def test_bad_action_raises_and_leaves_the_simulation_untouched(bad):
+    env = gym.make("CassieGait-v0")
+    env.reset(seed=0)
+    base = env.unwrapped
+    qpos, time = base.data.qpos.copy(), base.data.time
+    with pytest.raises(ValueError, match="action"):
+        env.step(bad)
+    np.testing.assert_array_equal(base.data.qpos, qpos)
+    assert base.data.time == time
+
+
+def test_physics_blowup_terminates_with_flag_and_finite_observation():
+    env = gym.make("CassieGait-v0")
+    env.reset(seed=0)
+    env.unwrapped.data.qvel[:] = 1e12
+    obs, reward, terminated, truncated, info = env.step(np.zeros(30))
+    assert terminated and info["physics_error"]
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward) and reward == 0.0
+
+
+def test_fall_terminates_with_flag():
+    env = gym.make("CassieGait-v0", dynamics_randomization=False)
+    env.reset(seed=0)
+    steps, terminated = 0, False
+    while not terminated and steps < 300:
+        _, _, terminated, _, info = env.step(np.zeros(30))
+        steps += 1
+    # The neutral pose does not balance (knees buckle): it falls within about 1.5 s.
+    assert terminated and info["fell"] and not info["physics_error"] and steps < 120
+
+
+def test_randomization_draws_per_reset_and_never_drifts():
+    env = CassieEnv(dynamics_randomization=True)
+    nominal = CassieEnv(dynamics_randomization=False)
+    nominal.reset(seed=0)
+    frictions, masses = [], []
+    for seed in range(20):
+        _, info = env.reset(seed=seed)
+        frictions.append(info["dynamics"]["friction"])
+        ratio = env.model.body_mass[1:] / nominal.model.body_mass[1:]
+        masses.append(ratio)
+        assert np.all((ratio >= 0.5) & (ratio <= 1.5))
+        damped = nominal.model.dof_damping > 0
+        damping = env.model.dof_damping[damped] / nominal.model.dof_damping[damped]
+        assert np.all((damping >= 0.3 - 1e-12) & (damping <= 4.0 + 1e-12))
+        assert 0.35 <= info["dynamics"]["friction"] <= 1.1
+        assert abs(info["dynamics"]["slope_roll"]) <= 0.03
+        assert np.all(np.abs(env.encoder_offset) <= 0.05)
+        assert 45 <= env.frame_skip <= 56
+    assert len(set(frictions)) == 20
+    # Each reset starts from the nominal model: the 20th draw is as spread as the first.
+    assert np.std(masses[-1]) > 0.1
+    env.randomizer.restore()
+    np.testing.assert_array_equal(env.model.body_mass, nominal.model.body_mass)
+    np.testing.assert_array_equal(env.model.dof_damping, nominal.model.dof_damping)
+
+
+def test_encoder_offset_shows_in_observation():
+    env = CassieEnv(dynamics_randomization=True)
+    obs, _ = env.reset(seed=3)
+    layout = env.observation_layout
+    true = env.data.qpos[env._motor_qpos]
+    np.testing.assert_allclose(
+        obs[layout["motor_position"]] - true, env.encoder_offset[:10], atol=1e-6
+    )
+
+
+def test_command_fixed_and_sampled():
+    env = gym.make("CassieGait-v0", command=(1.0, -0.2))
+    obs, _ = env.reset(seed=0)
+    layout = env.get_wrapper_attr("observation_layout")
+    np.testing.assert_allclose(obs[layout["command"]], [1.0, -0.2])
+    env = gym.make("CassieGait-v0")
+    commands = {tuple(env.reset(seed=s)[0][layout["command"]]) for s in range(30)}
+    assert len(commands) > 20 and (0.0, 0.0) in commands
+    stand = gym.make("CassieGait-v0", gait="stand")
+    np.testing.assert_allclose(stand.reset(seed=0)[0][layout["command"]], [0.0, 0.0])
+
+
+def test_clock_advances_with_simulated_time():
+    env = gym.make(
+        "CassieGait-v0", gait="walk", random_start_phase=False, dynamics_randomization=False
+    )
+    obs, _ = env.reset(seed=0)
+    layout = env.get_wrapper_attr("observation_layout")
+    np.testing.assert_allclose(obs[layout["clock"]], [0.0, 0.0], atol=1e-6)  # sin(0), sin(pi)
+    np.testing.assert_allclose(obs[layout["ratios"]], [0.4, 0.6, 0.4, 0.6], atol=1e-6)
+    for _ in range(8):  # 8 steps of 25 ms = 0.2 s = a quarter of the 0.8 s cycle
+        obs, *_ = env.step(np.zeros(30))
+    np.testing.assert_allclose(obs[layout["clock"]], [1.0, -1.0], atol=1e-5)
+
+
+def test_multi_gait_samples_gaits_and_observes_them():
+    env = gym.make("CassieMultiGait-v0")
+    layout = env.get_wrapper_attr("observation_layout")
+    ratios, offsets = set(), set()
+    for seed in range(25):
+        obs, info = env.reset(seed=seed)
+        swing = obs[layout["ratios"]][0]
+        assert swing == pytest.approx(info["gait_swing_ratio"], abs=1e-6)
+        ratios.add(round(float(swing), 3))
+        offsets.add(round(float(info["gait_offsets"][1]), 3))
+        if swing < 0.1:
+            np.testing.assert_allclose(obs[layout["command"]], 0.0)
+    assert any(r < 0.1 for r in ratios) and any(0.35 <= r <= 0.7 for r in ratios)
+    assert {0.0, 0.5} <= offsets and len(offsets) > 3
+
+
+def test_rgb_array_rendering():
+    env = gym.make("CassieGait-v0", render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 5
+    env.close()
+
+
+# --- mirroring ---------------------------------------------------------------------------------
+def test_mirror_maps_are_involutions():
+    env = gym.make("CassieGait-v0", gait="skip")
+    mirror_obs = env.get_wrapper_attr("mirror_observation")
+    mirror_act = env.get_wrapper_attr("mirror_action")
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(5, env.observation_space.shape[0]))
+    act = rng.normal(size=(5, 30))
+    np.testing.assert_array_equal(mirror_obs(mirror_obs(obs)), obs)
+    np.testing.assert_array_equal(mirror_act(mirror_act(act)), act)
+    assert not np.allclose(mirror_obs(obs), obs)
+    layout = env.get_wrapper_attr("observation_layout")
+    m = mirror_obs(obs)
+    np.testing.assert_array_equal(m[:, layout["clock"]], obs[:, layout["clock"]][:, ::-1])
+    np.testing.assert_array_equal(m[:, layout["command"]][:, 1], -obs[:, layout["command"]][:, 1])
+    np.testing.assert_array_equal(m[:, layout["ratios"]][:, :4], obs[:, layout["ratios"]][:, 4:])
+
+
+def _symmetric_start(base: CassieEnv):
+    """Home pose with the right leg set to the exact mirror image of the left."""
+    qpos = base._home_qpos.copy()
+    mirrored, _ = base.mirror_state(qpos, np.zeros(base.model.nv))
+    right = [i for i in range(base.model.njnt) if base.model.joint(i).name.startswith("right-")]
+    for j in right:
+        adr = base.model.jnt_qposadr[j]
+        width = 4 if base.model.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL else 1
+        qpos[adr : adr + width] = mirrored[adr : adr + width]
+    return qpos
+
+
+def _mirror_rollouts(mirror_action):
+    kwargs = dict(dynamics_randomization=False, reset_noise_scale=0.0, random_start_phase=False)
+    gait = GAITS["skip"]  # asymmetric within a cycle: the two feet's clocks differ
+    env_a = gym.make("CassieGait-v0", gait=gait, command=(0.5, 0.2), **kwargs)
+    env_b = gym.make("CassieGait-v0", gait=gait.mirrored(), command=(0.5, -0.2), **kwargs)
+    mirror_obs = env_a.get_wrapper_attr("mirror_observation")
+    obs = []
+    for env in (env_a, env_b):
+        env.reset(seed=0)
+        base = env.unwrapped
+        base.data.qpos[:] = _symmetric_start(base)
+        base.data.qvel[:] = 0.0
+        mujoco.mj_forward(base.model, base.data)
+    rng = np.random.default_rng(0)
+    errors = []
+    for _ in range(10):
+        a = rng.uniform(-0.4, 0.4, 30)
+        oa, *_ = env_a.step(a)
+        ob, *_ = env_b.step(mirror_action(a))
+        errors.append(np.abs(mirror_obs(oa) - ob).max())
+        obs.append((oa, ob))
+    return np.array(errors)
+
+
+def test_mirror_maps_agree_with_the_physics():
+    env = gym.make("CassieGait-v0")
+    mirror_act = env.get_wrapper_attr("mirror_action")
+    errors = _mirror_rollouts(mirror_act)
+    # What remains is the model's own left-right asymmetry (see CassieEnv.mirror_state).
+    assert errors.max() < 0.01, errors
+
+    # The check has teeth: swapping legs without the hip roll/yaw sign flips breaks it.
+    def swap_only(a):
+        return np.concatenate([np.r_[a[5:10], a[0:5]], a[15:20], a[10:15], a[25:30], a[20:25]])
+
+    assert _mirror_rollouts(swap_only).max() > 10 * max(errors.max(), 1e-3)
+
+
+def test_mirror_state_is_consistent_with_kinematics():
+    base = CassieEnv(dynamics_randomization=False)
+    base.reset(seed=0)
+    m, d = base.model, base.data
+    rng = np.random.default_rng(0)
+    d.qpos[base._motor_qpos] += rng.uniform(-0.2, 0.2, 10)
+    mujoco.mj_kinematics(m, d)
+    xpos = d.xpos.copy()
+    qpos, _ = base.mirror_state(d.qpos.copy(), d.qvel.copy())
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    for b in range(1, m.nbody):
+        name = m.body(b).name
+        other = name.replace("left-", "R").replace("right-", "left-").replace("R", "right-")
+        mirrored = xpos[m.body(other).id] * [1, -1, 1]
+        np.testing.assert_allclose(d.xpos[b], mirrored, atol=1e-3)
+
+
+def test_package_exports_env_ids():
+    assert sb3_gaits.ENV_IDS is ENV_IDS
