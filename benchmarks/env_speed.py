@@ -1,0 +1,113 @@
+"""Env speed against the physics limit, and SubprocVecEnv scaling (issue: CassieGait-v0 speed).
+
+Run: ``MENAGERIE_ROOT=../shared/menagerie python benchmarks/env_speed.py``
+
+Prints, from one run on this machine:
+- env steps per second of ``gymnasium.make("CassieGait-v0")`` under small random actions
+  (resets included), dynamics randomization on;
+- the physics limit measured in the same run: the raw ``mj_step(nstep=frame_skip)`` rate of the
+  same model replaying the very states the env visited, i.e. mj_step's rate divided by the
+  physics steps per action, and the same from a standing pose;
+- the ratio of the two;
+- DummyVecEnv with one env, and SubprocVecEnv totals with 1, 2 and 4 workers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import sb3_gaits  # noqa: F401  (registers the ids)
+
+
+def env_rate(env_id: str, n_steps: int, seed: int = 0, **kwargs):
+    env = gym.make(env_id, **kwargs)
+    base = env.unwrapped
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-0.1, 0.1, (n_steps, env.action_space.shape[0]))
+    env.reset(seed=seed)
+    states = []
+    start = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    elapsed = time.perf_counter() - start
+    # Record the visited states (a second, untimed pass with the same seed and actions).
+    env.reset(seed=seed)
+    for a in actions:
+        d = base.data
+        states.append((d.qpos.copy(), d.qvel.copy(), base.frame_skip))
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return n_steps / elapsed, states, base
+
+
+def replay_rate(base, states):
+    """mj_step(nstep=frame_skip) from each recorded state: actions per second of pure physics."""
+    m, d = base.model, base.data
+    total = 0.0
+    for qpos, qvel, frame_skip in states:
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        mujoco.mj_forward(m, d)
+        t = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=frame_skip)
+        total += time.perf_counter() - t
+    return len(states) / total
+
+
+def standing_rate(base, seconds: float = 3.0):
+    m, d = base.model, base.data
+    steps, total = 0, 0.0
+    while total < seconds:
+        mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+        t = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=1000)
+        total += time.perf_counter() - t
+        steps += 1000
+    return steps / total
+
+
+def vec_env_rate(n_envs: int, n_steps: int, subproc: bool = True):
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    cls = SubprocVecEnv if subproc else DummyVecEnv
+    venv = make_vec_env("CassieGait-v0", n_envs=n_envs, seed=0, vec_env_cls=cls)
+    rng = np.random.default_rng(0)
+    venv.reset()
+    actions = rng.uniform(-0.1, 0.1, (n_steps, n_envs, 30))
+    start = time.perf_counter()
+    for a in actions:
+        venv.step(a)
+    elapsed = time.perf_counter() - start
+    venv.close()
+    return n_steps * n_envs / elapsed
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--steps", type=int, default=4000)
+    parser.add_argument("--subproc-steps", type=int, default=1500)
+    args = parser.parse_args()
+    print(f"cores: {os.cpu_count()}, mujoco {mujoco.__version__}")
+    for label, kwargs in [("2 kHz physics (default)", {}), ("1 kHz physics", {"physics_dt": "1kHz"})]:
+        rate, states, base = env_rate("CassieGait-v0", args.steps, **kwargs)
+        limit = replay_rate(base, states)
+        stand = standing_rate(base) / base.nominal_frame_skip
+        print(f"{label}: env {rate:7.1f} steps/s | physics limit on the same states "
+              f"{limit:7.1f} actions/s (ratio {rate / limit:.3f}) | standing-pose limit "
+              f"{stand:7.1f} actions/s (ratio {rate / stand:.3f})")
+    print(f"DummyVecEnv x1:   {vec_env_rate(1, args.subproc_steps, False):7.1f} steps/s")
+    for n in (1, 2, 4):
+        print(f"SubprocVecEnv x{n}: {vec_env_rate(n, args.subproc_steps):7.1f} steps/s in total")
+
+
+if __name__ == "__main__":
+    main()
