@@ -97,13 +97,18 @@ def main():
     parser.add_argument("--subproc-steps", type=int, default=1500)
     args = parser.parse_args()
     print(f"cores: {os.cpu_count()}, mujoco {mujoco.__version__}")
-    for label, kwargs in [("2 kHz physics (default)", {}), ("1 kHz physics", {"physics_dt": "1kHz"})]:
+    for label, kwargs in [
+        ("2 kHz physics (default)", {}),
+        ("1 kHz physics", {"physics_dt": "1kHz"}),
+    ]:
         rate, states, base = env_rate("CassieGait-v0", args.steps, **kwargs)
         limit = replay_rate(base, states)
         stand = standing_rate(base) / base.nominal_frame_skip
-        print(f"{label}: env {rate:7.1f} steps/s | physics limit on the same states "
-              f"{limit:7.1f} actions/s (ratio {rate / limit:.3f}) | standing-pose limit "
-              f"{stand:7.1f} actions/s (ratio {rate / stand:.3f})")
+        print(
+            f"{label}: env {rate:7.1f} steps/s | physics limit on the same states "
+            f"{limit:7.1f} actions/s (ratio {rate / limit:.3f}) | standing-pose limit "
+            f"{stand:7.1f} actions/s (ratio {rate / stand:.3f})"
+        )
     print(f"DummyVecEnv x1:   {vec_env_rate(1, args.subproc_steps, False):7.1f} steps/s")
     for n in (1, 2, 4):
         print(f"SubprocVecEnv x{n}: {vec_env_rate(n, args.subproc_steps):7.1f} steps/s in total")

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from sb3_gaits.envs.cassie_model import load_cassie_model
 from sb3_gaits.envs.layout import ObservationLayout
+from sb3_gaits.envs.mirror import SignedPermutation
 from sb3_gaits.envs.randomization import DynamicsRandomizer
 
 LEG_JOINTS = ("hip-roll", "hip-yaw", "hip-pitch", "knee", "foot")
@@ -37,10 +38,20 @@ TARGET_SCALE = np.tile([0.4, 0.4, 1.0, 1.0, 1.0], 2)
 #: Normalized action +-1 scales a gain by 1 +- GAIN_SCALE: gains stay in [0.5, 1.5] x neutral.
 GAIN_SCALE = 0.5
 
-#: Indices of the action / motor vector whose sign flips under left-right mirroring.
-_LATERAL_MOTORS = np.array([0, 1, 5, 6])
-_LEG_SWAP_10 = np.r_[5:10, 0:5]
-_LEG_SWAP_4 = np.array([2, 3, 0, 1])
+# Left-right mirroring: legs swap, and the lateral joints (hip roll, hip yaw) flip sign. The
+# neutral pose is itself mirror-symmetric, so the same map holds for targets and their deltas.
+_LEG_SWAP = np.r_[5:10, 0:5]
+_MOTOR_SIGN = np.tile([-1.0, -1.0, 1.0, 1.0, 1.0], 2)
+MOTOR_MIRROR = SignedPermutation(_LEG_SWAP, _MOTOR_SIGN)
+#: Mirror of the 30-dim action: targets as the motors; P and D gains swap legs, never flip.
+ACTION_MIRROR = SignedPermutation.concatenate(
+    [
+        MOTOR_MIRROR,
+        SignedPermutation(_LEG_SWAP, np.ones(10)),
+        SignedPermutation(_LEG_SWAP, np.ones(10)),
+    ]
+)
+PASSIVE_MIRROR = SignedPermutation([2, 3, 0, 1], np.ones(4))
 
 ROBOT_LAYOUT = ObservationLayout(
     [
@@ -51,6 +62,20 @@ ROBOT_LAYOUT = ObservationLayout(
         ("passive_position", 4),  # rad, PASSIVE_JOINTS order, with encoder offsets
         ("passive_velocity", 4),  # rad/s
         ("command", 2),  # desired (vx, vy), m/s, heading frame = world x
+    ]
+)
+
+#: Mirror of the robot observation (``ROBOT_LAYOUT`` order): the pelvis quaternion (w, x, y, z)
+#: becomes (w, -x, y, -z), its angular velocity (-wx, wy, -wz), joints as the motors, vy flips.
+ROBOT_OBSERVATION_MIRROR = SignedPermutation.concatenate(
+    [
+        SignedPermutation(np.arange(4), [1, -1, 1, -1]),
+        SignedPermutation(np.arange(3), [-1, 1, -1]),
+        MOTOR_MIRROR,
+        MOTOR_MIRROR,
+        PASSIVE_MIRROR,
+        PASSIVE_MIRROR,
+        SignedPermutation(np.arange(2), [1, -1]),
     ]
 )
 
@@ -196,6 +221,8 @@ class CassieEnv(gym.Env):
         n_act = 30 if self.learn_gains else 10
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
         self.observation_layout = ROBOT_LAYOUT
+        self.robot_observation_mirror = ROBOT_OBSERVATION_MIRROR
+        self.action_mirror = ACTION_MIRROR if self.learn_gains else MOTOR_MIRROR
         self.observation_space = spaces.Box(-np.inf, np.inf, (ROBOT_LAYOUT.size,), dtype=np.float32)
         self.command = np.zeros(2)
         self.encoder_offset = np.zeros(14)
@@ -426,38 +453,9 @@ class CassieEnv(gym.Env):
         qpos_perm, qpos_sign, qvel_perm, qvel_sign = self._state_mirror
         return np.asarray(qpos)[qpos_perm] * qpos_sign, np.asarray(qvel)[qvel_perm] * qvel_sign
 
-    @staticmethod
-    def mirror_robot_observation(obs: NDArray) -> NDArray:
-        """Left-right mirror image of (batched) robot observations, ``ROBOT_LAYOUT`` order."""
-        obs = np.asarray(obs)
-        out = obs.copy()
-        L = ROBOT_LAYOUT
-        q = L["pelvis_orientation"]
-        out[..., q.start + 1] *= -1  # (w, x, y, z) -> (w, -x, y, -z)
-        out[..., q.start + 3] *= -1
-        w = L["pelvis_angular_velocity"]
-        out[..., w.start] *= -1  # (wx, wy, wz) -> (-wx, wy, -wz)
-        out[..., w.start + 2] *= -1
-        for name in ("motor_position", "motor_velocity"):
-            block = obs[..., L[name]][..., _LEG_SWAP_10].copy()
-            block[..., _LATERAL_MOTORS] *= -1
-            out[..., L[name]] = block
-        for name in ("passive_position", "passive_velocity"):
-            out[..., L[name]] = obs[..., L[name]][..., _LEG_SWAP_4]
-        out[..., L["command"].start + 1] *= -1  # vy
-        return out
-
     def mirror_action(self, action: NDArray) -> NDArray:
-        """Left-right mirror image of (batched) normalized actions: legs swap, hip roll and yaw
-        targets flip sign, gains swap without a sign change."""
-        action = np.asarray(action)
-        out = np.empty_like(action)
-        for start in range(0, action.shape[-1], 10):
-            block = action[..., start : start + 10][..., _LEG_SWAP_10].copy()
-            if start == 0:
-                block[..., _LATERAL_MOTORS] *= -1
-            out[..., start : start + 10] = block
-        return out
+        """Left-right mirror image of (batched) normalized actions (:data:`ACTION_MIRROR`)."""
+        return self.action_mirror(action)
 
     # --- rendering -------------------------------------------------------------------------------
     def render(self):

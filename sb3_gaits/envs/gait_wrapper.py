@@ -4,8 +4,8 @@
 reports in ``info`` (``foot_force``, ``foot_velocity``, ``pelvis_velocity``, ...; see
 :class:`sb3_gaits.envs.cassie.CassieEnv`), and it uses the inner env's
 ``observation_layout`` (with a ``command`` block), ``command`` attribute,
-``mirror_robot_observation`` and ``mirror_action``. Another biped that offers the same serves
-as well.
+``robot_observation_mirror`` and ``action_mirror`` (:class:`SignedPermutation` maps).
+Another biped that offers the same serves as well.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from sb3_gaits.envs.layout import ObservationLayout
+from sb3_gaits.envs.mirror import SignedPermutation, swap_halves
 from sb3_gaits.rewards import (
     GaitSpec,
     Measurements,
@@ -80,6 +81,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self.observation_space = spaces.Box(
             -np.inf, np.inf, (self.observation_layout.size,), dtype=np.float32
         )
+        self._build_mirrors()
 
     # --- gait state ------------------------------------------------------------------------------
     def set_gait(self, gait: str | GaitSpec) -> None:
@@ -161,21 +163,21 @@ class PeriodicGaitWrapper(gym.Wrapper):
         return single_gait_reward(coefficients, self.measurements(info), self.weights)
 
     # --- mirroring -------------------------------------------------------------------------------
+    def _build_mirrors(self) -> None:
+        # The robot block mirrors as the inner env says; the feet swap their ratios and clocks.
+        self.observation_mirror = SignedPermutation.concatenate(
+            [
+                self.env.get_wrapper_attr("robot_observation_mirror"),
+                swap_halves(2 * self._n_phases),
+                swap_halves(2),
+            ]
+        )
+        self.action_mirror = self.env.get_wrapper_attr("action_mirror")
+
     def mirror_observation(self, obs: NDArray) -> NDArray:
-        """Left-right mirror image of (batched) observations: the inner env mirrors the robot
-        part; the two feet's ratios and clocks swap."""
-        obs = np.asarray(obs)
-        out = obs.copy()
-        robot = slice(0, self.observation_layout["ratios"].start)
-        out[..., robot] = self.env.get_wrapper_attr("mirror_robot_observation")(obs[..., robot])
-        ratios = self.observation_layout["ratios"]
-        r = obs[..., ratios]
-        n = self._n_phases
-        out[..., ratios] = np.concatenate([r[..., n:], r[..., :n]], axis=-1)
-        clock = self.observation_layout["clock"]
-        out[..., clock] = obs[..., clock][..., ::-1]
-        return out
+        """Left-right mirror image of (batched) observations (:attr:`observation_mirror`)."""
+        return self.observation_mirror(obs)
 
     def mirror_action(self, action: NDArray) -> NDArray:
-        """Left-right mirror image of (batched) actions (the inner env's map)."""
-        return self.env.get_wrapper_attr("mirror_action")(action)
+        """Left-right mirror image of (batched) actions (:attr:`action_mirror`)."""
+        return self.action_mirror(action)
