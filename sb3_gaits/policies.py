@@ -1,0 +1,169 @@
+"""The paper's policy: LSTM actor and critic, a linear PD-target/PD-gain head, fixed std."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
+from sb3_contrib.common.recurrent.type_aliases import RNNStates
+from stable_baselines3.common.type_aliases import Schedule
+from torch import nn
+
+#: The paper's exploration noise: a fixed standard deviation of e^-1.
+FIXED_LOG_STD = -1.0
+
+
+class PDGainLstmPolicy(RecurrentActorCriticPolicy):
+    """Recurrent actor-critic of the paper (Sec. IV): two LSTM layers of 128 for the actor, a
+    separate critic LSTM of the same size, and linear output projections (30 PD targets and
+    gains, or 10 targets, for the actor; one value for the critic).
+
+    The head is initialised to zero, so the untrained policy's mean action is exactly zero:
+    the neutral pose with neutral gains. The action std is fixed at exp(-1): ``log_std`` is not
+    trained (it is left out of the optimizer and stays put through save and load).
+
+    Trajectory batches: :meth:`evaluate_trajectories` runs each LSTM once over a padded batch
+    of whole trajectories (sequence axis first), which is what
+    :class:`sb3_gaits.ppo_mirror.MirrorRecurrentPPO` trains with. The single-call LSTM path is
+    also used by :meth:`_process_sequence` whenever episodes start only at the first step of
+    each sequence, so stock RecurrentPPO avoids its per-timestep Python loop too.
+
+    :param observation_space: observation space.
+    :param action_space: action space (Box).
+    :param lr_schedule: learning rate schedule.
+    :param net_arch: layers between the LSTM and the linear heads; ``None`` (the paper) gives
+        none: the heads project straight from the LSTM output.
+    :param activation_fn: activation of any ``net_arch`` layers.
+    :param lstm_hidden_size: LSTM width (paper: 128).
+    :param n_lstm_layers: LSTM depth (paper: 2).
+    :param log_std_init: the fixed log std (paper: -1).
+    :param optimizer_class: optimizer.
+    :param optimizer_kwargs: optimizer arguments (the authors used Adam with eps 1e-6).
+    :param ortho_init: orthogonal initialisation of the LSTM-side layers.
+    :param kwargs: further :class:`RecurrentActorCriticPolicy` arguments.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        lstm_hidden_size: int = 128,
+        n_lstm_layers: int = 2,
+        log_std_init: float = FIXED_LOG_STD,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        ortho_init: bool = True,
+        **kwargs: Any,
+    ):
+        if not isinstance(action_space, spaces.Box):
+            raise ValueError(f"PDGainLstmPolicy needs a Box action space, got {action_space}")
+        for name, fixed in (
+            ("shared_lstm", False),
+            ("enable_critic_lstm", True),
+            ("use_sde", False),
+        ):
+            if kwargs.pop(name, fixed) != fixed:
+                raise ValueError(
+                    f"PDGainLstmPolicy fixes {name}={fixed} (a separate critic LSTM, no SDE)"
+                )
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch=net_arch if net_arch is not None else dict(pi=[], vf=[]),
+            activation_fn=activation_fn,
+            ortho_init=ortho_init,
+            log_std_init=log_std_init,
+            lstm_hidden_size=lstm_hidden_size,
+            n_lstm_layers=n_lstm_layers,
+            shared_lstm=False,
+            enable_critic_lstm=True,
+            use_sde=False,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            **kwargs,
+        )
+        # Neutral start: a zero head outputs the neutral pose and gains for any input.
+        nn.init.zeros_(self.action_net.weight)
+        nn.init.zeros_(self.action_net.bias)
+        # Fixed exploration noise: not a parameter the optimizer sees.
+        self.log_std.requires_grad_(False)
+        self.optimizer = self.optimizer_class(
+            [p for p in self.parameters() if p.requires_grad],
+            lr=lr_schedule(1),
+            **self.optimizer_kwargs,
+        )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(lstm_hidden_size=self.lstm_output_dim, n_lstm_layers=self.lstm_actor.num_layers)
+        return data
+
+    @staticmethod
+    def _process_sequence(
+        features: th.Tensor,
+        lstm_states: tuple[th.Tensor, th.Tensor],
+        episode_starts: th.Tensor,
+        lstm: nn.LSTM,
+    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
+        n_seq = lstm_states[0].shape[1]
+        sequence = features.reshape((n_seq, -1, lstm.input_size)).swapaxes(0, 1)
+        starts = episode_starts.reshape((n_seq, -1)).swapaxes(0, 1)
+        if sequence.shape[0] > 1 and th.any(starts[1:] > 0):
+            # Resets inside a sequence: the stock per-step path is the exact one.
+            return RecurrentActorCriticPolicy._process_sequence(
+                features, lstm_states, episode_starts, lstm
+            )
+        keep = (1.0 - starts[0]).view(1, n_seq, 1)
+        output, states = lstm(sequence, (lstm_states[0] * keep, lstm_states[1] * keep))
+        return th.flatten(output.transpose(0, 1), start_dim=0, end_dim=1), states
+
+    # --- whole-trajectory batches ----------------------------------------------------------------
+    def _run_lstm(self, lstm: nn.LSTM, obs: th.Tensor, states: tuple[th.Tensor, th.Tensor]):
+        steps, n_seq = obs.shape[:2]
+        features = self.extract_features(obs.reshape(steps * n_seq, *obs.shape[2:]))
+        output, _ = lstm(features.reshape(steps, n_seq, -1), states)
+        return output.reshape(steps * n_seq, -1)
+
+    def evaluate_trajectories(
+        self, obs: th.Tensor, actions: th.Tensor, lstm_states: RNNStates
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """Values, log-probabilities and mean actions of a padded batch of trajectories.
+
+        :param obs: (T, N, obs_dim), time first.
+        :param actions: (T, N, act_dim).
+        :param lstm_states: initial actor and critic states, each (layers, N, hidden); zero them
+            for trajectories that start an episode.
+        :return: values (T, N), log_prob (T, N), mean actions (T, N, act_dim).
+        """
+        steps, n_seq = obs.shape[:2]
+        latent_pi = self.mlp_extractor.forward_actor(
+            self._run_lstm(self.lstm_actor, obs, lstm_states.pi)
+        )
+        latent_vf = self.mlp_extractor.forward_critic(
+            self._run_lstm(self.lstm_critic, obs, lstm_states.vf)
+        )
+        distribution = self._get_action_dist_from_latent(latent_pi)
+        log_prob = distribution.log_prob(actions.reshape(steps * n_seq, -1))
+        mean = distribution.distribution.mean
+        values = self.value_net(latent_vf)
+        return (values.view(steps, n_seq), log_prob.view(steps, n_seq), mean.view(steps, n_seq, -1))
+
+    def mean_actions(self, obs: th.Tensor, lstm_states: tuple[th.Tensor, th.Tensor]) -> th.Tensor:
+        """Mean actions (T, N, act_dim) of the actor over padded trajectories (T, N, obs_dim)."""
+        steps, n_seq = obs.shape[:2]
+        latent_pi = self.mlp_extractor.forward_actor(
+            self._run_lstm(self.lstm_actor, obs, lstm_states)
+        )
+        return self.action_net(latent_pi).view(steps, n_seq, -1)
+
+    @property
+    def action_std(self) -> float:
+        """The (fixed) standard deviation of the action noise."""
+        return math.exp(float(self.log_std.detach().mean()))

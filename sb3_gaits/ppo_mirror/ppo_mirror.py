@@ -1,0 +1,351 @@
+"""Recurrent PPO with the mirror loss and whole-trajectory minibatches (paper Sec. IV)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from sb3_contrib import RecurrentPPO
+from sb3_contrib.common.recurrent.type_aliases import RNNStates
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.utils import explained_variance
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_gaits.policies import PDGainLstmPolicy
+
+
+@dataclass(frozen=True)
+class TrajectoryIndex:
+    """Where each trajectory of a rollout buffer lies: column ``env``, rows
+    ``start .. start + length - 1``; ``starts_episode`` when its first step begins an episode."""
+
+    env: np.ndarray
+    start: np.ndarray
+    length: np.ndarray
+    starts_episode: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.env)
+
+
+def split_trajectories(episode_starts: np.ndarray, max_length: int) -> TrajectoryIndex:
+    """Cut each env's column of a (n_steps, n_envs) rollout at episode starts and every
+    ``max_length`` steps.
+
+    A piece cut only by ``max_length`` (or the first piece of a column, continuing an episode
+    from the previous rollout) starts from the LSTM state stored during the rollout.
+    """
+    n_steps, n_envs = episode_starts.shape
+    envs, starts, lengths, fresh = [], [], [], []
+    for env in range(n_envs):
+        cuts = np.union1d([0], np.flatnonzero(episode_starts[:, env] > 0))
+        ends = np.append(cuts[1:], n_steps)
+        for begin, end in zip(cuts, ends, strict=True):
+            for piece in range(begin, end, max_length):
+                envs.append(env)
+                starts.append(piece)
+                lengths.append(min(max_length, end - piece))
+                fresh.append(piece == begin and episode_starts[begin, env] > 0)
+    return TrajectoryIndex(np.array(envs), np.array(starts), np.array(lengths), np.array(fresh))
+
+
+class MirrorRecurrentPPO(RecurrentPPO):
+    """RecurrentPPO trained on whole trajectories, with the paper's mirror loss.
+
+    Differences from sb3-contrib's RecurrentPPO, everything else (rollouts, GAE, clipped
+    surrogate, value loss, gradient clipping, KL early stop) being stock:
+
+    - **Whole-trajectory minibatches** (the paper: 32 trajectories of up to 300 steps). The
+      rollout is cut at episode starts (and every ``max_trajectory_length`` steps); each
+      minibatch is ``trajectories_per_batch`` of those pieces, padded, and each LSTM runs once
+      over it (:meth:`PDGainLstmPolicy.evaluate_trajectories`). Stock RecurrentPPO instead
+      falls back to a Python loop over time steps whenever a minibatch holds an episode start.
+    - **Mirror loss** [2019-MIG-symmetry]: ``mirror_coef * mean((mu(s) - M_a(mu(M_s(s))))^2)``
+      over each minibatch, logged as ``train/mirror_loss``. ``M_s`` and ``M_a`` are the env's
+      ``observation_mirror`` and ``action_mirror``; with ``VecNormalize``, observations are
+      mirrored in raw units and normalized again. The mirrored sequence runs the actor LSTM
+      from a zero state, so the loss covers only trajectories that start an episode, where
+      the unmirrored branch starts from zero too (a piece continuing an episode from the last
+      rollout would otherwise compare two different memories). Gradients flow through both
+      branches.
+
+    :param policy: policy class or alias (``"PDGainLstmPolicy"``, or the stock recurrent ones).
+    :param env: the environment (a VecEnv or an env id).
+    :param learning_rate: learning rate or schedule (paper: 1e-4).
+    :param n_steps: rollout steps per env per update (paper: 50,000 samples in all).
+    :param batch_size: kept for compatibility with RecurrentPPO configs; minibatches are
+        ``trajectories_per_batch`` trajectories.
+    :param n_epochs: epochs per update (paper: 4).
+    :param gamma: discount factor.
+    :param gae_lambda: GAE lambda.
+    :param clip_range: PPO clip range.
+    :param clip_range_vf: value clip range, or None.
+    :param normalize_advantage: normalize advantages per minibatch.
+    :param ent_coef: entropy coefficient (no effect with the fixed std of PDGainLstmPolicy).
+    :param vf_coef: value loss coefficient.
+    :param max_grad_norm: gradient clipping norm.
+    :param target_kl: KL early-stop threshold, or None.
+    :param mirror_coef: weight of the mirror loss; 0 turns it off.
+    :param trajectories_per_batch: trajectories per minibatch (paper: 32).
+    :param max_trajectory_length: longest trajectory piece, in steps (paper: 300).
+    :param stats_window_size: episodes in the rollout statistics.
+    :param tensorboard_log: TensorBoard folder, or None.
+    :param policy_kwargs: policy arguments.
+    :param verbose: verbosity.
+    :param seed: random seed.
+    :param device: torch device.
+    :param _init_setup_model: build the networks now.
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        **RecurrentPPO.policy_aliases,
+        "PDGainLstmPolicy": PDGainLstmPolicy,
+    }
+
+    def __init__(
+        self,
+        policy: str | type[PDGainLstmPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-4,
+        n_steps: int = 2048,
+        batch_size: int = 128,
+        n_epochs: int = 4,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.95,
+        clip_range: float | Schedule = 0.2,
+        clip_range_vf: None | float | Schedule = None,
+        normalize_advantage: bool = True,
+        ent_coef: float = 0.0,
+        vf_coef: float = 0.5,
+        max_grad_norm: float = 0.5,
+        target_kl: float | None = None,
+        mirror_coef: float = 0.4,
+        trajectories_per_batch: int = 32,
+        max_trajectory_length: int = 300,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        if mirror_coef < 0:
+            raise ValueError(f"mirror_coef must be >= 0, got {mirror_coef}")
+        if trajectories_per_batch < 1 or max_trajectory_length < 1:
+            raise ValueError("trajectories_per_batch and max_trajectory_length must be >= 1")
+        self.mirror_coef = float(mirror_coef)
+        self.trajectories_per_batch = int(trajectories_per_batch)
+        self.max_trajectory_length = int(max_trajectory_length)
+        self._mirror_tensors: tuple[th.Tensor, ...] | None = None
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            batch_size=batch_size,
+            n_epochs=n_epochs,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            clip_range=clip_range,
+            clip_range_vf=clip_range_vf,
+            normalize_advantage=normalize_advantage,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            max_grad_norm=max_grad_norm,
+            target_kl=target_kl,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=_init_setup_model,
+        )
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_mirror_tensors"]
+
+    # --- mirror maps -----------------------------------------------------------------------------
+    def _mirror_maps(self) -> tuple[th.Tensor, ...]:
+        """(obs perm, obs sign, action perm, action sign) from the env, fetched once."""
+        if self._mirror_tensors is None:
+            try:
+                obs_map = self.env.get_attr("observation_mirror", [0])[0]
+                act_map = self.env.get_attr("action_mirror", [0])[0]
+            except AttributeError as err:
+                raise ValueError(
+                    "mirror_coef > 0 needs an env with observation_mirror and action_mirror "
+                    "maps (the sb3_gaits Cassie envs have them); set mirror_coef=0 for "
+                    "other envs"
+                ) from err
+            self._mirror_tensors = tuple(
+                th.as_tensor(x, device=self.device)
+                for x in (
+                    obs_map.perm,
+                    obs_map.sign.astype(np.float32),
+                    act_map.perm,
+                    act_map.sign.astype(np.float32),
+                )
+            )
+        return self._mirror_tensors
+
+    def _mirrored_observations(self, observations: np.ndarray) -> np.ndarray:
+        """Mirror a (n_steps, n_envs, obs_dim) buffer in raw units, then normalize again."""
+        obs_perm, obs_sign, _, _ = self._mirror_maps()
+        vec_normalize = self.get_vec_normalize_env()
+        normalized = isinstance(vec_normalize, VecNormalize) and vec_normalize.norm_obs
+        raw = vec_normalize.unnormalize_obs(observations) if normalized else observations
+        mirrored = raw[..., obs_perm.cpu().numpy()] * obs_sign.cpu().numpy()
+        if normalized:
+            mirrored = vec_normalize.normalize_obs(mirrored)
+        return mirrored.astype(np.float32)
+
+    # --- update ----------------------------------------------------------------------------------
+    def train(self) -> None:
+        if not isinstance(self.policy, PDGainLstmPolicy):
+            raise ValueError(
+                f"MirrorRecurrentPPO trains PDGainLstmPolicy, got {type(self.policy).__name__}"
+            )
+        if not isinstance(self.action_space, spaces.Box):
+            raise ValueError("MirrorRecurrentPPO needs a Box action space")
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        clip_range = self.clip_range(self._current_progress_remaining)
+        clip_range_vf = (
+            self.clip_range_vf(self._current_progress_remaining) if self.clip_range_vf else None
+        )
+
+        buffer = self.rollout_buffer
+        index = split_trajectories(buffer.episode_starts, self.max_trajectory_length)
+        device = self.device
+
+        def tensor(x: np.ndarray) -> th.Tensor:
+            return th.as_tensor(x, device=device)
+
+        observations = tensor(buffer.observations.astype(np.float32))
+        data = {
+            "actions": tensor(buffer.actions.astype(np.float32)),
+            "old_values": tensor(buffer.values.astype(np.float32)),
+            "old_log_prob": tensor(buffer.log_probs.astype(np.float32)),
+            "advantages": tensor(buffer.advantages.astype(np.float32)),
+            "returns": tensor(buffer.returns.astype(np.float32)),
+        }
+        # (n_steps, layers, n_envs, hidden) -> per trajectory (layers, K, hidden), zeroed where
+        # the trajectory starts an episode (the rollout stored the pre-reset state there).
+        keep = tensor((1.0 - buffer.episode_starts[index.start, index.env]).astype(np.float32))
+        keep = keep.view(1, -1, 1)
+
+        def initial(states: np.ndarray) -> th.Tensor:
+            return tensor(states[index.start, :, index.env].swapaxes(0, 1)) * keep
+
+        initial_pi = (initial(buffer.hidden_states_pi), initial(buffer.cell_states_pi))
+        initial_vf = (initial(buffer.hidden_states_vf), initial(buffer.cell_states_vf))
+        use_mirror = self.mirror_coef > 0
+        if use_mirror:
+            mirrored_obs = tensor(self._mirrored_observations(buffer.observations))
+            _, _, act_perm, act_sign = self._mirror_maps()
+        fresh = tensor(index.starts_episode.astype(np.float32))
+
+        logs: dict[str, list[float]] = {
+            k: [] for k in ("pg", "value", "entropy", "clip", "kl", "mirror")
+        }
+        continue_training = True
+        for epoch in range(self.n_epochs):
+            order = np.random.permutation(len(index))
+            for begin in range(0, len(order), self.trajectories_per_batch):
+                chosen = order[begin : begin + self.trajectories_per_batch]
+                steps = int(index.length[chosen].max())
+                offsets = np.arange(steps)[:, None]
+                rows = np.minimum(index.start[chosen][None, :] + offsets, buffer.buffer_size - 1)
+                cols = np.repeat(index.env[chosen][None, :], steps, axis=0)
+                mask = tensor(offsets < index.length[chosen][None, :])
+                rows_t, cols_t = tensor(rows), tensor(cols)
+                chosen_t = tensor(chosen)
+                batch = {k: v[rows_t, cols_t] for k, v in data.items()}
+                states = RNNStates(
+                    (initial_pi[0][:, chosen_t], initial_pi[1][:, chosen_t]),
+                    (initial_vf[0][:, chosen_t], initial_vf[1][:, chosen_t]),
+                )
+                values, log_prob, mean = self.policy.evaluate_trajectories(
+                    observations[rows_t, cols_t], batch["actions"], states
+                )
+
+                advantages = batch["advantages"]
+                if self.normalize_advantage:
+                    valid = advantages[mask]
+                    advantages = (advantages - valid.mean()) / (valid.std() + 1e-8)
+                ratio = th.exp(log_prob - batch["old_log_prob"])
+                surrogate = th.min(
+                    advantages * ratio,
+                    advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range),
+                )
+                policy_loss = -surrogate[mask].mean()
+                if clip_range_vf is None:
+                    values_pred = values
+                else:
+                    values_pred = batch["old_values"] + th.clamp(
+                        values - batch["old_values"], -clip_range_vf, clip_range_vf
+                    )
+                value_loss = ((batch["returns"] - values_pred) ** 2)[mask].mean()
+                entropy_loss = -(-log_prob[mask]).mean()  # log-prob estimate (fixed std)
+                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+
+                if use_mirror:
+                    mirror_mask = mask & (fresh[chosen_t][None, :] > 0)
+                    zero = th.zeros_like(states.pi[0])
+                    mirrored_mean = self.policy.mean_actions(
+                        mirrored_obs[rows_t, cols_t], (zero, zero.clone())
+                    )
+                    remapped = mirrored_mean[..., act_perm] * act_sign
+                    if mirror_mask.any():
+                        mirror_loss = ((mean - remapped) ** 2).mean(dim=-1)[mirror_mask].mean()
+                    else:
+                        mirror_loss = th.zeros((), device=device)
+                    loss = loss + self.mirror_coef * mirror_loss
+                    logs["mirror"].append(mirror_loss.item())
+
+                with th.no_grad():
+                    log_ratio = log_prob - batch["old_log_prob"]
+                    approx_kl = ((th.exp(log_ratio) - 1) - log_ratio)[mask].mean().item()
+                logs["pg"].append(policy_loss.item())
+                logs["value"].append(value_loss.item())
+                logs["entropy"].append(entropy_loss.item())
+                logs["clip"].append(((ratio - 1).abs() > clip_range).float()[mask].mean().item())
+                logs["kl"].append(approx_kl)
+                if self.target_kl is not None and approx_kl > 1.5 * self.target_kl:
+                    continue_training = False
+                    if self.verbose >= 1:
+                        print(f"Early stopping at epoch {epoch}: approx KL {approx_kl:.3f}")
+                    break
+
+                self.policy.optimizer.zero_grad()
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+            self._n_updates += 1
+            if not continue_training:
+                break
+
+        self.logger.record("train/entropy_loss", float(np.mean(logs["entropy"])))
+        self.logger.record("train/policy_gradient_loss", float(np.mean(logs["pg"])))
+        self.logger.record("train/value_loss", float(np.mean(logs["value"])))
+        self.logger.record("train/approx_kl", float(np.mean(logs["kl"])))
+        self.logger.record("train/clip_fraction", float(np.mean(logs["clip"])))
+        self.logger.record("train/loss", loss.item())
+        if use_mirror:
+            self.logger.record("train/mirror_loss", float(np.mean(logs["mirror"])))
+        self.logger.record(
+            "train/explained_variance",
+            explained_variance(buffer.values.flatten(), buffer.returns.flatten()),
+        )
+        self.logger.record("train/std", float(th.exp(self.policy.log_std).mean()))
+        self.logger.record("train/trajectories", len(index))
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/clip_range", clip_range)
+        if clip_range_vf is not None:
+            self.logger.record("train/clip_range_vf", clip_range_vf)
