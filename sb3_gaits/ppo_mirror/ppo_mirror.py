@@ -256,7 +256,8 @@ class MirrorRecurrentPPO(RecurrentPPO):
         }
         continue_training = True
         for epoch in range(self.n_epochs):
-            order = np.random.permutation(len(index))
+            # The global RNG, which SB3 seeds (set_random_seed), as its own buffers use.
+            order = np.random.permutation(len(index))  # noqa: NPY002
             for begin in range(0, len(order), self.trajectories_per_batch):
                 chosen = order[begin : begin + self.trajectories_per_batch]
                 steps = int(index.length[chosen].max())
