@@ -149,3 +149,15 @@ def test_malformed_specs():
         Phase.swing(1.2, 1.5)
     with pytest.raises(ValueError, match="no phases"):
         symmetric_gait([], 0.0, 0.5)
+
+
+@pytest.mark.parametrize("name", sorted(GAITS))
+def test_scalar_paths_match_vector_paths(name):
+    gait = GAITS[name]
+    for phi in np.random.default_rng(0).uniform(0, 1, 50):
+        np.testing.assert_array_equal(
+            gait.expected_stance(float(phi)), gait.expected_stance(np.array([phi]))[0]
+        )
+        np.testing.assert_allclose(
+            gait.expected_coefficients(float(phi)), gait.expected_coefficients(np.array([phi]))[0]
+        )

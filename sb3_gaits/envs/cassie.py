@@ -212,11 +212,25 @@ class CassieEnv(gym.Env):
         self._passive_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in PASSIVE_JOINTS])
         self._passive_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in PASSIVE_JOINTS])
         self._foot_body = np.array([m.body(n).id for n in FOOT_BODIES])
-        self._geom_body = m.geom_bodyid.copy()
+        self._geom_foot = np.full(m.ngeom, -1)
+        for foot, body in enumerate(self._foot_body):
+            self._geom_foot[m.geom_bodyid == body] = foot
         self._pelvis = m.body("cassie-pelvis").id
         self._floor = m.geom("floor").id
         self._home_qpos = m.key_qpos[m.key("home").id].copy()
         self._build_state_mirror()
+        nq = m.nq
+        self._state_index = np.concatenate(
+            [
+                np.arange(3, 7),  # pelvis quaternion
+                nq + np.arange(3, 6),  # pelvis angular velocity (pelvis frame)
+                self._motor_qpos,
+                nq + self._motor_qvel,
+                self._passive_qpos,
+                nq + self._passive_qvel,
+            ]
+        )
+        self._obs_offset = np.zeros(len(self._state_index))
 
         n_act = 30 if self.learn_gains else 10
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
@@ -263,6 +277,10 @@ class CassieEnv(gym.Env):
         sample = self.randomizer.sample(rng)
         self.frame_skip = max(1, round(self.nominal_frame_skip / sample.rate_factor))
         self.encoder_offset = sample.encoder_offset
+        layout = ROBOT_LAYOUT
+        self._obs_offset[:] = 0.0
+        self._obs_offset[layout["motor_position"]] = self.encoder_offset[:10]
+        self._obs_offset[layout["passive_position"]] = self.encoder_offset[10:]
 
         d = self.data
         # Derived constants (subtree masses, inverse weights) must follow the drawn masses;
@@ -342,18 +360,11 @@ class CassieEnv(gym.Env):
     # --- measurements ---------------------------------------------------------------------------
     def _observe(self) -> NDArray[np.float32]:
         d = self.data
-        joint_offset = self.encoder_offset
-        return np.concatenate(
-            [
-                d.qpos[3:7],
-                d.qvel[3:6],
-                d.qpos[self._motor_qpos] + joint_offset[:10],
-                d.qvel[self._motor_qvel],
-                d.qpos[self._passive_qpos] + joint_offset[10:],
-                d.qvel[self._passive_qvel],
-                self.command,
-            ]
-        ).astype(np.float32)
+        obs = np.empty(ROBOT_LAYOUT.size, dtype=np.float32)
+        # Everything but the command is a gather from (qpos, qvel), plus the encoder offsets.
+        obs[:-2] = np.concatenate([d.qpos, d.qvel])[self._state_index] + self._obs_offset
+        obs[-2:] = self.command
+        return obs
 
     def _has_fallen(self) -> bool:
         d = self.data
@@ -368,15 +379,18 @@ class CassieEnv(gym.Env):
         forces = np.zeros((2, 3))
         if d.ncon == 0:
             return forces
-        bodies = self._geom_body[d.contact.geom]  # (ncon, 2)
+        feet = self._geom_foot[d.contact.geom]  # (ncon, 2): foot index of each geom, or -1
         frames = d.contact.frame
         wrench = np.zeros(6)
-        for foot, body in enumerate(self._foot_body):
-            for i in np.flatnonzero((bodies == body).any(axis=1)):
-                mujoco.mj_contactForce(m, d, i, wrench)
-                # In the contact frame (normal first) the force acts on geom2, from geom1.
-                world = frames[i].reshape(3, 3).T @ wrench[:3]
-                forces[foot] += world if bodies[i, 1] == body else -world
+        for i in np.flatnonzero((feet >= 0).any(axis=1)).tolist():
+            mujoco.mj_contactForce(m, d, i, wrench)
+            # Contact frame rows: normal, two tangents; the force acts on geom2, from geom1.
+            world = frames[i].reshape(3, 3).T @ wrench[:3]
+            foot1, foot2 = feet[i]
+            if foot2 >= 0:
+                forces[foot2] += world
+            if foot1 >= 0:
+                forces[foot1] -= world
         return forces
 
     def foot_velocities(self) -> NDArray[np.float64]:
@@ -394,8 +408,11 @@ class CassieEnv(gym.Env):
         w, x, y, z = d.qpos[3:7]
         yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
         c, s = math.cos(yaw), math.sin(yaw)
-        heading = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-        return (d.xpos[self._foot_body] - d.qpos[0:3]) @ heading.T
+        rel = d.xpos[self._foot_body] - d.qpos[0:3]
+        out = rel.copy()
+        out[:, 0] = c * rel[:, 0] + s * rel[:, 1]
+        out[:, 1] = c * rel[:, 1] - s * rel[:, 0]
+        return out
 
     def _info(self, acceleration, previous_action, *, fell: bool, physics_error: bool) -> dict:
         d = self.data

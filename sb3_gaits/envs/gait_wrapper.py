@@ -10,6 +10,7 @@ Another biped that offers the same serves as well.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -19,6 +20,7 @@ from numpy.typing import NDArray
 
 from sb3_gaits.envs.layout import ObservationLayout
 from sb3_gaits.envs.mirror import SignedPermutation, swap_halves
+from sb3_gaits.fidelity import CONTACT_FORCE_THRESHOLD
 from sb3_gaits.rewards import (
     GaitSpec,
     Measurements,
@@ -48,6 +50,10 @@ class PeriodicGaitWrapper(gym.Wrapper):
     measurements use omega of the gait's swing ratio (about 1 for locomotion, 0 for standing).
     When the inner env reports a fall or a physics error, the reward is 0.
 
+    ``info`` also reports ``phi`` (the cycle time the step was taken at), ``foot_contact``
+    (measured, per foot), ``expected_stance`` (commanded, per foot), ``commanded_offset``
+    ((theta_left - theta_right) mod 1) and ``commanded_duty`` (per foot).
+
     ## Cycle time
 
     phi starts at 0 (or uniformly at random with ``random_start_phase``) and advances by the
@@ -58,6 +64,8 @@ class PeriodicGaitWrapper(gym.Wrapper):
     :param gait: a preset name (``sb3_gaits.GAITS``) or a :class:`GaitSpec`.
     :param weights: reward group weights and bias.
     :param random_start_phase: start each episode at a random cycle time.
+    :param contact_threshold: contact force (N) above which ``info["foot_contact"]`` reports a
+        foot as down (for the gait-fidelity metrics; the reward uses the force itself).
     """
 
     def __init__(
@@ -66,10 +74,14 @@ class PeriodicGaitWrapper(gym.Wrapper):
         gait: str | GaitSpec = "walk",
         weights: RewardWeights | None = None,
         random_start_phase: bool = True,
+        contact_threshold: float = CONTACT_FORCE_THRESHOLD,
     ):
         super().__init__(env)
+        self.contact_threshold = float(contact_threshold)
         self.gait = make_gait(gait)
         self._omega = float(locomotion_weight(self.gait.swing_ratio))
+        self._duty = self.gait.duty_factor()
+        self._ratios = self.gait.ratios.ravel().astype(np.float32)
         self.weights = weights or RewardWeights()
         self.random_start_phase = bool(random_start_phase)
         self.phi = 0.0
@@ -94,11 +106,20 @@ class PeriodicGaitWrapper(gym.Wrapper):
             )
         self.gait = gait
         self._omega = float(locomotion_weight(gait.swing_ratio))
+        self._duty = gait.duty_factor()
+        self._ratios = gait.ratios.ravel().astype(np.float32)
 
-    def _gait_observation(self) -> NDArray[np.float32]:
-        return np.concatenate([self.gait.ratios.ravel(), self.gait.clock(self.phi)]).astype(
-            np.float32
-        )
+    def _full_observation(self, robot_obs: NDArray) -> NDArray[np.float32]:
+        obs = np.empty(self.observation_layout.size, dtype=np.float32)
+        robot = len(robot_obs)
+        obs[:robot] = robot_obs
+        obs[self.observation_layout["ratios"]] = self._ratios
+        phi, gait = self.phi, self.gait
+        obs[-2] = math.sin(2.0 * math.pi * (phi + gait.theta_left))
+        obs[-1] = math.sin(2.0 * math.pi * (phi + gait.theta_right))
+        # A subclass hook may have changed the command after the inner env observed it.
+        obs[self.observation_layout["command"]] = self.env.unwrapped.command
+        return obs
 
     # --- gymnasium API ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -107,12 +128,6 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self._on_reset(info)
         info["phi"] = self.phi
         return self._full_observation(obs), info
-
-    def _full_observation(self, robot_obs: NDArray) -> NDArray[np.float32]:
-        obs = np.concatenate([robot_obs, self._gait_observation()])
-        # A subclass hook may have changed the command after the inner env observed it.
-        obs[self.observation_layout["command"]] = self.env.unwrapped.command
-        return obs
 
     def _on_reset(self, info: dict) -> None:
         """Hook for subclasses that draw a new gait per episode."""
@@ -125,6 +140,12 @@ class PeriodicGaitWrapper(gym.Wrapper):
         for name, value in breakdown.components.items():
             info[f"reward_{name}"] = value
         info["phi"] = self.phi
+        # For gait-fidelity metrics: measured contact against the commanded schedule.
+        force = info["foot_force"]
+        info["foot_contact"] = np.einsum("ij,ij->i", force, force) > self.contact_threshold**2
+        info["expected_stance"] = self.gait.expected_stance(self.phi)
+        info["commanded_offset"] = (self.gait.theta_left - self.gait.theta_right) % 1.0
+        info["commanded_duty"] = self._duty.copy()
         # The reward is for the cycle time the step was taken at; then the clock moves on.
         self.phi = (self.phi + info["dt"] / self.gait.period) % 1.0
         self._after_step(info)

@@ -8,6 +8,8 @@ axes; vector quantities (forces, actions, torques) reduce over the last axis.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -158,6 +160,11 @@ def step_measurements(
     x[9] = np.sqrt(np.dot(angular_velocity, angular_velocity)) + np.sqrt(
         np.dot(linear_acceleration, linear_acceleration)
     )
+    return 1.0 - np.exp(-_rates(float(omega)) * x)
+
+
+@functools.lru_cache(maxsize=256)
+def _rates(omega: float) -> Array:
     rates = np.array(
         [
             FORCE_RATE * omega,
@@ -172,4 +179,5 @@ def step_measurements(
             PELVIS_ACC_RATE,
         ]
     )
-    return 1.0 - np.exp(-rates * x)
+    rates.flags.writeable = False
+    return rates

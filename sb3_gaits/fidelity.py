@@ -1,0 +1,119 @@
+"""How faithfully a rollout performs its commanded gait. Pure numpy, no simulator.
+
+From per-step records of cycle time, measured foot contact and the commanded schedule:
+
+- **contact agreement** per foot: the share of steps where measured contact matches the
+  commanded stance (or swing);
+- **duty factor** per foot: the share of steps in contact, against the commanded one;
+- **left-right phase offset**: when the right foot touches down relative to the left, in
+  cycles, against the commanded (theta_left - theta_right) mod 1: each foot's touchdown cycle
+  times are averaged on the circle and subtracted;
+- **flight share**: the share of complete cycles with at least one step where neither foot
+  is down.
+
+Used by the TensorBoard callback on training episodes and by ``sb3-gaits evaluate``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: A foot is in contact when its contact force exceeds this, N.
+CONTACT_FORCE_THRESHOLD = 20.0
+
+
+def circular_mean(phases: NDArray) -> float:
+    """Mean of cycle times on the circle, in [0, 1); NaN for none."""
+    if len(phases) == 0:
+        return float("nan")
+    angle = np.angle(np.mean(np.exp(2j * np.pi * np.asarray(phases))))
+    return float((angle / (2 * np.pi)) % 1.0)
+
+
+def circular_distance(a: float, b: float) -> float:
+    """Distance between two cycle times on the circle, in [0, 0.5]."""
+    d = (a - b) % 1.0
+    return float(min(d, 1.0 - d))
+
+
+def touchdown_phases(phi: NDArray, contact: NDArray) -> NDArray:
+    """Cycle times at which a foot's contact goes from off to on."""
+    contact = np.asarray(contact, dtype=bool)
+    touchdown = np.flatnonzero(contact[1:] & ~contact[:-1]) + 1
+    return np.asarray(phi)[touchdown]
+
+
+def complete_cycles(phi: NDArray) -> list[slice]:
+    """Step ranges of the whole cycles in a record (between two wraps of phi)."""
+    wraps = np.flatnonzero(np.diff(np.asarray(phi)) < 0) + 1
+    return [slice(a, b) for a, b in zip(wraps[:-1], wraps[1:], strict=True)]
+
+
+@dataclass
+class GaitRecord:
+    """Per-step records of one episode (append with :meth:`add`)."""
+
+    phi: list[float] = field(default_factory=list)
+    contact: list[tuple[bool, bool]] = field(default_factory=list)
+    expected_stance: list[tuple[bool, bool]] = field(default_factory=list)
+    velocity: list[tuple[float, float]] = field(default_factory=list)
+    command: list[tuple[float, float]] = field(default_factory=list)
+    foot_force: list[tuple[float, float]] = field(default_factory=list)
+    fell: bool = False
+
+    def add(self, info: dict) -> None:
+        """Record one step from a gait env's ``info``."""
+        self.phi.append(float(info["phi"]))
+        self.contact.append(tuple(bool(c) for c in info["foot_contact"]))
+        self.expected_stance.append(tuple(bool(s) for s in info["expected_stance"]))
+        self.velocity.append((float(info["pelvis_velocity"][0]), float(info["pelvis_velocity"][1])))
+        self.command.append((float(info["command"][0]), float(info["command"][1])))
+        force = np.linalg.norm(info["foot_force"], axis=-1)
+        self.foot_force.append((float(force[0]), float(force[1])))
+        self.fell = self.fell or bool(info.get("fell") or info.get("physics_error"))
+
+    def __len__(self) -> int:
+        return len(self.phi)
+
+
+def gait_fidelity(
+    record: GaitRecord, commanded_offset: float, commanded_duty: NDArray
+) -> dict[str, float]:
+    """Fidelity metrics of one episode (see the module docstring).
+
+    :param record: the episode.
+    :param commanded_offset: (theta_left - theta_right) mod 1 of the commanded gait.
+    :param commanded_duty: commanded duty factor of the (left, right) foot.
+    """
+    phi = np.asarray(record.phi)
+    contact = np.asarray(record.contact, dtype=bool).reshape(-1, 2)
+    expected = np.asarray(record.expected_stance, dtype=bool).reshape(-1, 2)
+    velocity = np.asarray(record.velocity).reshape(-1, 2)
+    command = np.asarray(record.command).reshape(-1, 2)
+    agreement = (contact == expected).mean(axis=0)
+    duty = contact.mean(axis=0)
+    offset = (
+        circular_mean(touchdown_phases(phi, contact[:, 1]))
+        - circular_mean(touchdown_phases(phi, contact[:, 0]))
+    ) % 1.0
+    cycles = complete_cycles(phi)
+    flight = [bool(np.any(~contact[c].any(axis=1))) for c in cycles]
+    return {
+        "steps": float(len(phi)),
+        "fell": float(record.fell),
+        "vx_error": float(np.mean(np.abs(velocity[:, 0] - command[:, 0]))),
+        "vy_error": float(np.mean(np.abs(velocity[:, 1] - command[:, 1]))),
+        "contact_agreement_left": float(agreement[0]),
+        "contact_agreement_right": float(agreement[1]),
+        "duty_factor_left": float(duty[0]),
+        "duty_factor_right": float(duty[1]),
+        "duty_factor_error": float(np.max(np.abs(duty - np.asarray(commanded_duty)))),
+        "phase_offset": float(offset),
+        "phase_offset_error": (
+            circular_distance(offset, commanded_offset) if np.isfinite(offset) else float("nan")
+        ),
+        "flight_share": float(np.mean(flight)) if flight else float("nan"),
+    }
