@@ -3,7 +3,7 @@
 Importing the package registers the Gymnasium ids in :data:`ENV_IDS`.
 """
 
-from sb3_gaits.envs.registration import ENV_IDS, register_envs
+from sb3_gaits.registration import ENV_IDS, register_envs
 from sb3_gaits.rewards import GAITS, GaitSpec, Phase, make_gait, two_beat_gait
 
 __version__ = "0.1.0"

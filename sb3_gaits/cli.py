@@ -21,6 +21,37 @@ def _plot_gait(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    from sb3_gaits.evaluation import evaluate_agent, result_json, save_force_figure
+
+    try:
+        result = evaluate_agent(
+            args.agent,
+            env_id=args.env,
+            gait=args.gait,
+            speeds=args.speeds,
+            episodes=args.episodes,
+            steps=args.steps,
+            dynamics_randomization=not args.no_randomization,
+            seed=args.seed,
+        )
+    except ValueError as err:
+        print(f"sb3-gaits evaluate: {err}", file=sys.stderr)
+        return 2
+    if args.figure:
+        save_force_figure(result, args.figure)
+    print(result_json(result) if args.json else result.table())
+    return 0
+
+
+#: Subcommands handed to rl-zoo3 with all their arguments (see sb3_gaits.train etc.).
+PASS_THROUGH = {
+    "train": "sb3_gaits.train",
+    "enjoy": "sb3_gaits.enjoy",
+    "record-video": "sb3_gaits.record_video",
+}
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sb3-gaits", description="Periodic reward composition for bipedal gaits."
@@ -36,9 +67,43 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("gait", help=f"gait preset: {', '.join(sorted(GAITS))}")
     plot.add_argument("-o", "--output", required=True, help="image file to write (e.g. walk.png)")
     plot.set_defaults(handler=_plot_gait)
+
+    evaluate = commands.add_parser(
+        "evaluate",
+        help="measure how faithfully a trained agent performs its gait",
+        description="Run episodes per commanded speed and print fall rate, speed error, "
+        "per-foot contact agreement with the commanded schedule, duty factors and the "
+        "left-right phase offset against their commanded values.",
+    )
+    evaluate.add_argument("agent", help="model .zip, or an rl-zoo run folder holding one")
+    evaluate.add_argument("--env", help="env id (default: the agent file's name)")
+    evaluate.add_argument("--gait", help="override the gait (CassieGait-v0 agents)")
+    evaluate.add_argument(
+        "--speeds", type=float, nargs="+", default=[0.5, 1.0, 1.5], help="commanded vx values, m/s"
+    )
+    evaluate.add_argument("--episodes", type=int, default=5, help="episodes per speed")
+    evaluate.add_argument("--steps", type=int, default=400, help="steps per episode (40 Hz)")
+    evaluate.add_argument(
+        "--no-randomization", action="store_true", help="evaluate on the nominal dynamics"
+    )
+    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--figure", help="write the Fig. 5 force profile to this image")
+    evaluate.add_argument("--json", action="store_true", help="print the rows as JSON")
+    evaluate.set_defaults(handler=_evaluate)
+
+    for name, module in PASS_THROUGH.items():
+        commands.add_parser(
+            name, help=f"rl-zoo3's {name.replace('-', '_')} ({module})", add_help=False
+        )
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in PASS_THROUGH:
+        import importlib
+
+        importlib.import_module(PASS_THROUGH[argv[0]]).main(argv[1:])
+        return 0
     args = build_parser().parse_args(argv)
     return args.handler(args)

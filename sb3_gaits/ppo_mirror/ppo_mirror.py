@@ -142,6 +142,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
         self.trajectories_per_batch = int(trajectories_per_batch)
         self.max_trajectory_length = int(max_trajectory_length)
         self._mirror_tensors: tuple[th.Tensor, ...] | None = None
+        self.continue_sample_count = False
         super().__init__(
             policy,
             env,
@@ -167,8 +168,28 @@ class MirrorRecurrentPPO(RecurrentPPO):
             _init_setup_model=_init_setup_model,
         )
 
+    def learn(
+        self,
+        total_timesteps: int,
+        callback=None,
+        log_interval: int = 1,
+        tb_log_name: str = "MirrorRecurrentPPO",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ):
+        """Stock ``learn``; with ``continue_sample_count`` set (resuming from a checkpoint) the
+        sample count carries on instead of restarting at 0."""
+        return super().learn(
+            total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps and not self.continue_sample_count,
+            progress_bar=progress_bar,
+        )
+
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_mirror_tensors"]
+        return [*super()._excluded_save_params(), "_mirror_tensors", "continue_sample_count"]
 
     # --- mirror maps -----------------------------------------------------------------------------
     def _mirror_maps(self) -> tuple[th.Tensor, ...]:

@@ -1,0 +1,31 @@
+"""``python -m sb3_gaits.enjoy`` (also ``sb3-gaits enjoy``): rl-zoo3's enjoy for sb3-gaits.
+
+Defaults when not given: ``--algo ppo_lstm``, ``--gym-packages sb3_gaits``, ``-f`` the shipped
+``trained_agents/`` folder. ``--gait walk`` is short for ``--env CassieWalk-v0``. Stock
+``python -m rl_zoo3.enjoy --algo ppo_lstm --gym-packages sb3_gaits -f trained_agents`` loads
+the same agents.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from sb3_gaits.zoo import ALGO, TRAINED_AGENTS, expand_gait_option, run_zoo, with_defaults
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+    argv = with_defaults(
+        argv,
+        [
+            (("--algo",), ["--algo", ALGO]),
+            (("--gym-packages",), ["--gym-packages", "sb3_gaits"]),
+            (("-f", "--folder"), ["-f", str(TRAINED_AGENTS)]),
+        ],
+    )
+    run_zoo("enjoy", argv, "sb3_gaits.enjoy")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,240 @@
+"""``sb3-gaits evaluate``: how faithfully a trained agent performs its commanded gait.
+
+Runs N episodes per commanded speed (dynamics randomization on or off), records every step's
+contacts, schedule, speed and foot forces, and reduces them with :mod:`sb3_gaits.fidelity`.
+Also draws the paper's Fig. 5 for the agent: the mean measured ground reaction force of each
+foot over the cycle beside E[C_frc].
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from sb3_gaits.fidelity import GaitRecord, gait_fidelity
+from sb3_gaits.rewards import GaitSpec
+
+#: Columns of the printed table: (key, header, format).
+TABLE_COLUMNS = [
+    ("gait", "gait", "{}"),
+    ("vx", "vx cmd", "{:.2f}"),
+    ("episodes", "eps", "{:d}"),
+    ("fall_rate", "falls", "{:.2f}"),
+    ("vx_error", "|vx err|", "{:.3f}"),
+    ("contact_agreement_left", "agree L", "{:.3f}"),
+    ("contact_agreement_right", "agree R", "{:.3f}"),
+    ("duty_factor_left", "duty L", "{:.3f}"),
+    ("duty_factor_right", "duty R", "{:.3f}"),
+    ("commanded_duty", "duty cmd", "{:.3f}"),
+    ("phase_offset", "offset", "{:.3f}"),
+    ("commanded_offset", "offset cmd", "{:.3f}"),
+    ("flight_share", "flight", "{:.2f}"),
+]
+
+
+@dataclass
+class EvaluationResult:
+    """One row per commanded speed, and every episode's records behind it."""
+
+    rows: list[dict]
+    records: dict[float, list[GaitRecord]]
+    gait: GaitSpec
+
+    def table(self) -> str:
+        """The rows as an aligned text table."""
+        header = [h for _, h, _ in TABLE_COLUMNS]
+        lines = [[fmt.format(row[k]) for k, _, fmt in TABLE_COLUMNS] for row in self.rows]
+        widths = [max(len(x) for x in col) for col in zip(header, *lines, strict=True)]
+        out = ["  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True))]
+        out += ["  ".join(x.rjust(w) for x, w in zip(line, widths, strict=True)) for line in lines]
+        return "\n".join(out)
+
+
+def find_vecnormalize(agent: Path, env_id: str) -> Path | None:
+    """The VecNormalize statistics that belong to ``agent``, in rl-zoo's layouts."""
+    from sb3_gaits.zoo import checkpoint_stats_path
+
+    for candidate in (
+        agent.parent / env_id / "vecnormalize.pkl",
+        checkpoint_stats_path(agent),
+        agent.parent / "vecnormalize.pkl",
+    ):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def resolve_agent(agent: str | Path, env_id: str | None) -> tuple[Path, str]:
+    """Accept a model ``.zip`` or an rl-zoo run folder; return (zip path, env id)."""
+    agent = Path(agent)
+    if agent.is_dir():
+        zips = sorted(agent.glob("Cassie*-v0.zip"))
+        if env_id is not None:
+            zips = [z for z in zips if z.stem == env_id]
+        if not zips:
+            raise ValueError(f"no Cassie*-v0.zip agent in {agent}")
+        agent = zips[0]
+    if not agent.is_file():
+        raise ValueError(f"agent {agent} does not exist")
+    if env_id is None:
+        if agent.stem not in gym.registry:
+            raise ValueError(
+                f"cannot tell the env of {agent.name}: pass --env (one of the sb3_gaits ids)"
+            )
+        env_id = agent.stem
+    return agent, env_id
+
+
+def evaluate_agent(
+    agent: str | Path,
+    env_id: str | None = None,
+    gait: str | GaitSpec | None = None,
+    speeds: Sequence[float] = (0.5, 1.0, 1.5),
+    episodes: int = 5,
+    steps: int = 400,
+    dynamics_randomization: bool = True,
+    seed: int = 0,
+    deterministic: bool = True,
+) -> EvaluationResult:
+    """Run ``episodes`` episodes of ``steps`` steps at each commanded forward speed.
+
+    :param agent: model ``.zip`` (or an rl-zoo run folder holding one).
+    :param env_id: env id; default: the zip's name (rl-zoo names agents after their env).
+    :param gait: override the gait (for ``CassieGait-v0`` agents).
+    :param speeds: commanded vx values, m/s (vy = 0).
+    :param episodes: episodes per speed.
+    :param steps: episode length in policy steps (400 = 10 s at 40 Hz).
+    :param dynamics_randomization: randomize the dynamics as in training.
+    :param seed: seed of the first episode (each episode adds one).
+    :param deterministic: act with the policy mean.
+    """
+    import sb3_gaits  # noqa: F401  (registers the envs)
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    agent, env_id = resolve_agent(agent, env_id)
+    model = MirrorRecurrentPPO.load(agent, device="cpu")
+    stats = find_vecnormalize(agent, env_id)
+    rows, records = [], {}
+    spec = None
+    for vx in speeds:
+        kwargs = dict(
+            command=(float(vx), 0.0),
+            dynamics_randomization=dynamics_randomization,
+            max_episode_steps=steps,
+        )
+        if gait is not None:
+            kwargs["gait"] = gait
+        env = _make_vec_env(env_id, kwargs, stats)
+        spec = env.get_attr("gait")[0]
+        speed_records = []
+        for episode in range(episodes):
+            speed_records.append(_run_episode(model, env, seed + episode, deterministic))
+        env.close()
+        records[float(vx)] = speed_records
+        rows.append(_summarize(spec, float(vx), speed_records))
+    return EvaluationResult(rows, records, spec)
+
+
+def _make_vec_env(env_id: str, kwargs: dict, stats: Path | None):
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    env = DummyVecEnv([lambda: gym.make(env_id, **kwargs)])
+    if stats is not None:
+        env = VecNormalize.load(str(stats), env)
+        env.training = False
+        env.norm_reward = False
+    return env
+
+
+def _run_episode(model, env, seed: int, deterministic: bool) -> GaitRecord:
+    env.seed(seed)
+    obs = env.reset()
+    record = GaitRecord()
+    state, start = None, np.ones(1, dtype=bool)
+    while True:
+        action, state = model.predict(
+            obs, state=state, episode_start=start, deterministic=deterministic
+        )
+        obs, _, done, infos = env.step(action)
+        record.add(infos[0])
+        start = done
+        if done[0]:
+            return record
+
+
+def _summarize(spec: GaitSpec, vx: float, records: list[GaitRecord]) -> dict:
+    offset = (spec.theta_left - spec.theta_right) % 1.0
+    duty = spec.duty_factor()
+    metrics = [gait_fidelity(r, offset, duty) for r in records]
+    row = {"gait": spec.name, "vx": vx, "episodes": len(records)}
+    for key in metrics[0]:
+        values = [m[key] for m in metrics if np.isfinite(m[key])]
+        row[key] = float(np.mean(values)) if values else float("nan")
+    row["fall_rate"] = row.pop("fell")
+    row["commanded_offset"] = float(offset)
+    row["commanded_duty"] = float(np.mean(duty))
+    return row
+
+
+def mean_force_profile(records: Sequence[GaitRecord], bins: int = 50):
+    """Mean contact-force norm of each foot in ``bins`` bins of the cycle: (centers, (bins, 2))."""
+    phi = np.concatenate([r.phi for r in records])
+    force = np.concatenate([np.asarray(r.foot_force).reshape(-1, 2) for r in records])
+    which = np.minimum((phi * bins).astype(int), bins - 1)
+    profile = np.full((bins, 2), np.nan)
+    for b in range(bins):
+        if np.any(which == b):
+            profile[b] = force[which == b].mean(axis=0)
+    return (np.arange(bins) + 0.5) / bins, profile
+
+
+def save_force_figure(result: EvaluationResult, path: str | Path) -> Path:
+    """The paper's Fig. 5 for this agent: mean measured GRF per foot over the cycle (all
+    speeds) beside E[C_frc] of the commanded gait."""
+    from sb3_gaits.plotting import plt
+
+    records = [r for rs in result.records.values() for r in rs]
+    centers, profile = mean_force_profile(records)
+    phi = np.linspace(0, 1, 400)
+    coef = result.gait.expected_coefficients(phi)
+    fig, axes = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True, layout="constrained")
+    for foot, (ax, name) in enumerate(zip(axes, ("left", "right"), strict=True)):
+        ax.bar(
+            centers,
+            profile[:, foot],
+            width=1 / len(centers),
+            color="#7a9cc6",
+            label="mean measured GRF",
+        )
+        ax.set_ylabel(f"{name} foot GRF (N)")
+        twin = ax.twinx()
+        twin.plot(phi, coef[:, foot, 0], color="#d9534f", label=r"E[$C_{frc}$]")
+        twin.set_ylim(-1.1, 0.1)
+        twin.set_ylabel(r"E[$C_{frc}$]")
+        if foot == 0:
+            ax.set_title(f"{result.gait.name}: ground reaction force against E[C_frc]")
+            handles = ax.get_legend_handles_labels()[0] + twin.get_legend_handles_labels()[0]
+            ax.legend(
+                handles, ["mean measured GRF", r"E[$C_{frc}$]"], loc="upper right", fontsize=8
+            )
+    axes[-1].set_xlabel(r"cycle time $\phi$")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def result_json(result: EvaluationResult) -> str:
+    """The rows as strict JSON (undefined metrics, such as the offset of an agent that never
+    lifts a foot, are null)."""
+    rows = [
+        {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in row.items()}
+        for row in result.rows
+    ]
+    return json.dumps(rows, indent=2)

@@ -1,0 +1,31 @@
+"""``python -m sb3_gaits.record_video`` (also ``sb3-gaits record-video``): rl-zoo3's
+record_video, which has no ``--gym-packages`` of its own, with the sb3-gaits envs registered.
+
+Defaults when not given: ``--algo ppo_lstm``, ``-f`` the shipped ``trained_agents/`` folder.
+``--gait walk`` is short for ``--env CassieWalk-v0``. Renders headless (``MUJOCO_GL=egl``).
+"""
+
+from __future__ import annotations
+
+import os
+
+# Before anything imports mujoco (``import sb3_gaits`` does not): mujoco reads it on import.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import sys  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+
+from sb3_gaits.zoo import ALGO, TRAINED_AGENTS, expand_gait_option, run_zoo, with_defaults
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+    argv = with_defaults(
+        argv,
+        [(("--algo",), ["--algo", ALGO]), (("-f", "--folder"), ["-f", str(TRAINED_AGENTS)])],
+    )
+    run_zoo("record_video", argv, "sb3_gaits.record_video")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,129 @@
+"""Glue to rl-zoo3: our algorithm under the ``ppo_lstm`` name, our conf file and plugin.
+
+rl-zoo3 reads its options from ``sys.argv``; each entry point here fills in the defaults a
+sb3-gaits user wants (any of which the user may override on the command line) and then runs
+rl-zoo3's own ``train``, ``enjoy`` or ``record_video`` unchanged.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+#: The rl-zoo algorithm name our MirrorRecurrentPPO takes over.
+ALGO = "ppo_lstm"
+REPO_ROOT = Path(__file__).resolve().parents[1]
+CONF_FILE = REPO_ROOT / "zoo_configs" / f"{ALGO}.yml"
+#: Where the shipped agents live, in rl-zoo's trained-agents layout.
+TRAINED_AGENTS = REPO_ROOT / "trained_agents"
+
+
+def checkpoint_stats_path(agent: str | Path) -> Path:
+    """The ``VecNormalize`` statistics saved beside a checkpoint ``rl_model_<N>_steps.zip``."""
+    agent = Path(agent)
+    return agent.with_name(agent.name.replace("rl_model_", "rl_model_vecnormalize_")).with_suffix(
+        ".pkl"
+    )
+
+
+def _experiment_manager_class():
+    from rl_zoo3.exp_manager import ExperimentManager
+    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+    class GaitExperimentManager(ExperimentManager):
+        """rl-zoo's experiment manager with resumable checkpoints: every checkpoint saves the
+        VecNormalize statistics beside it, and ``-i rl_model_<N>_steps.zip`` loads them back
+        (stock rl-zoo would look only for the statistics written at the end of a run)."""
+
+        def create_callbacks(self) -> None:
+            super().create_callbacks()
+            for callback in self.callbacks:
+                if isinstance(callback, CheckpointCallback):
+                    callback.save_vecnormalize = True
+
+        def _load_pretrained_agent(self, hyperparams, env):
+            model = super()._load_pretrained_agent(hyperparams, env)
+            # Resuming continues the sample count (checkpoint names, TensorBoard curves and
+            # schedules carry on); -n is still the number of further samples.
+            model.continue_sample_count = True
+            return model
+
+        def _maybe_normalize(self, env: VecEnv, eval_env: bool) -> VecEnv:
+            stats = checkpoint_stats_path(self.trained_agent) if self.trained_agent else None
+            if stats is None or not stats.is_file():
+                return super()._maybe_normalize(env, eval_env)
+            print(f"Loading VecNormalize stats of the checkpoint: {stats}")
+            env = VecNormalize.load(str(stats), env)
+            if eval_env:
+                env.training = False
+                env.norm_reward = False
+            return env
+
+    return GaitExperimentManager
+
+
+def install_algorithm() -> None:
+    """Make ``--algo ppo_lstm`` mean :class:`MirrorRecurrentPPO` in this process, with
+    resumable checkpoints (see ``GaitExperimentManager``)."""
+    import rl_zoo3
+    import rl_zoo3.exp_manager
+    import rl_zoo3.utils
+
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    rl_zoo3.utils.ALGOS[ALGO] = MirrorRecurrentPPO
+    rl_zoo3.ALGOS[ALGO] = MirrorRecurrentPPO
+    if not getattr(rl_zoo3.exp_manager.ExperimentManager, "sb3_gaits", False):
+        manager = _experiment_manager_class()
+        manager.sb3_gaits = True
+        rl_zoo3.exp_manager.ExperimentManager = manager
+
+
+def has_flag(argv: Sequence[str], *flags: str) -> bool:
+    """Whether any of ``flags`` is given, as ``--flag value`` or ``--flag=value``."""
+    return any(a in flags or a.split("=", 1)[0] in flags for a in argv)
+
+
+def with_defaults(argv: Sequence[str], defaults: Sequence[tuple[tuple[str, ...], list[str]]]):
+    """Append each default ``(flags, words)`` whose flags the user did not give."""
+    argv = list(argv)
+    for flags, words in defaults:
+        if not has_flag(argv, *flags):
+            argv += words
+    return argv
+
+
+def gait_env_id(gait: str) -> str:
+    """The per-gait env id of a preset name (``walk`` -> ``CassieWalk-v0``)."""
+    from sb3_gaits.rewards import make_gait
+
+    return f"Cassie{make_gait(gait).name.capitalize()}-v0"
+
+
+def expand_gait_option(argv: Sequence[str]) -> list[str]:
+    """Turn ``--gait NAME`` into ``--env CassieName-v0`` (one trained-agent folder per gait)."""
+    argv = list(argv)
+    for i, word in enumerate(argv):
+        if word == "--gait" and i + 1 < len(argv):
+            return [*argv[:i], "--env", gait_env_id(argv[i + 1]), *argv[i + 2 :]]
+        if word.startswith("--gait="):
+            return [*argv[:i], "--env", gait_env_id(word.split("=", 1)[1]), *argv[i + 1 :]]
+    return argv
+
+
+def run_zoo(module: str, argv: Sequence[str], prog: str) -> None:
+    """Run rl-zoo3's script ``module`` (``train``, ``enjoy``, ``record_video``) with ``argv``,
+    as ``python -m rl_zoo3.<module>`` would (record_video has no function to call)."""
+    import runpy
+
+    import sb3_gaits  # noqa: F401  (registers the envs in this process)
+
+    install_algorithm()
+    saved = sys.argv
+    sys.argv = [prog, *argv]
+    try:
+        runpy.run_module(f"rl_zoo3.{module}", run_name="__main__", alter_sys=False)
+    finally:
+        sys.argv = saved

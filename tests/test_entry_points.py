@@ -1,0 +1,234 @@
+"""Tiny runs through every entry point: train (and resume), enjoy, record-video, evaluate."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sb3_gaits.cli import main as cli_main
+from sb3_gaits.fidelity import circular_mean, touchdown_phases
+
+pytestmark = pytest.mark.skipif(
+    not os.environ.get("MENAGERIE_ROOT"), reason="no offline Cassie model (MENAGERIE_ROOT)"
+)
+TINY = [
+    "--hyperparams",
+    "n_steps:64",
+    "trajectories_per_batch:4",
+    "policy_kwargs:dict(lstm_hidden_size=16)",
+]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("logs")
+    cli_main(
+        [
+            "train",
+            "--env",
+            "CassieWalk-v0",
+            "-n",
+            "256",
+            "-f",
+            str(folder),
+            "--seed",
+            "3",
+            "--save-freq",
+            "128",
+            "-tb",
+            str(folder / "tb"),
+            *TINY,
+        ]
+    )
+    run = folder / "ppo_lstm" / "CassieWalk-v0_1"
+    return folder, run
+
+
+def test_train_writes_the_zoo_layout_and_tensorboard(trained):
+    folder, run = trained
+    assert (run / "CassieWalk-v0.zip").is_file()
+    assert (run / "CassieWalk-v0" / "vecnormalize.pkl").is_file()
+    assert (run / "CassieWalk-v0" / "args.yml").is_file()
+    assert (run / "rl_model_128_steps.zip").is_file()
+    assert (run / "rl_model_vecnormalize_128_steps.pkl").is_file()
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = next((folder / "tb").rglob("events.out.tfevents.*"))
+    tags = EventAccumulator(str(events)).Reload().Tags()["scalars"]
+    for tag in (
+        "train/mirror_loss",
+        "gait/fall_rate",
+        "gait/reward_foot_force_left",
+        "gait/contact_agreement",
+        "gait/samples_per_second",
+        "train/std",
+    ):
+        assert tag in tags, tags
+
+
+def test_resume_continues_the_sample_count(trained, tmp_path):
+    _, run = trained
+    cli_main(
+        [
+            "train",
+            "--env",
+            "CassieWalk-v0",
+            "-n",
+            "128",
+            "-f",
+            str(tmp_path),
+            "--save-freq",
+            "128",
+            "-i",
+            str(run / "rl_model_128_steps.zip"),
+            *TINY,
+        ]
+    )
+    resumed = tmp_path / "ppo_lstm" / "CassieWalk-v0_1"
+    assert (resumed / "rl_model_256_steps.zip").is_file()  # 128 loaded + 128 more
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    model = MirrorRecurrentPPO.load(resumed / "CassieWalk-v0.zip")
+    assert model.num_timesteps == 256
+    assert model.policy.action_std == pytest.approx(np.exp(-1.0))
+
+
+def test_train_with_gait_kwargs_and_subproc(tmp_path):
+    cli_main(
+        [
+            "train",
+            "--env",
+            "CassieGait-v0",
+            "--env-kwargs",
+            "gait:'skip'",
+            "-n",
+            "128",
+            "-f",
+            str(tmp_path),
+            "--vec-env",
+            "subproc",
+            *TINY,
+        ]
+    )
+    assert (tmp_path / "ppo_lstm" / "CassieGait-v0_1" / "CassieGait-v0.zip").is_file()
+
+
+def test_enjoy_and_stock_enjoy_load_the_agent(trained):
+    folder, _ = trained
+    cli_main(["enjoy", "--gait", "walk", "-f", str(folder), "-n", "30", "--no-render"])
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rl_zoo3.enjoy",
+            "--algo",
+            "ppo_lstm",
+            "--gym-packages",
+            "sb3_gaits",
+            "--env",
+            "CassieWalk-v0",
+            "-f",
+            str(folder),
+            "-n",
+            "30",
+            "--no-render",
+        ],
+        check=True,
+        env=env,
+        capture_output=True,
+        timeout=300,
+    )
+
+
+def test_record_video(trained, tmp_path):
+    folder, _ = trained
+    cli_main(
+        [
+            "record-video",
+            "--env",
+            "CassieWalk-v0",
+            "-f",
+            str(folder),
+            "-n",
+            "20",
+            "-o",
+            str(tmp_path),
+        ]
+    )
+    assert list(Path(tmp_path).rglob("*.mp4"))
+
+
+def test_evaluate_numbers_match_the_recorded_contacts(trained, tmp_path):
+    from sb3_gaits.evaluation import evaluate_agent
+
+    _, run = trained
+    result = evaluate_agent(run, speeds=[0.5], episodes=2, steps=60)
+    row, records = result.rows[0], result.records[0.5]
+    assert row["episodes"] == 2 and len(records) == 2
+    # Recompute the table's numbers from the per-step records.
+    agreement, duty, falls = [], [], []
+    for r in records:
+        contact, expected = np.array(r.contact), np.array(r.expected_stance)
+        agreement.append((contact == expected).mean(axis=0))
+        duty.append(contact.mean(axis=0))
+        falls.append(r.fell)
+    assert row["contact_agreement_left"] == pytest.approx(np.mean(agreement, axis=0)[0])
+    assert row["contact_agreement_right"] == pytest.approx(np.mean(agreement, axis=0)[1])
+    assert row["duty_factor_left"] == pytest.approx(np.mean(duty, axis=0)[0])
+    assert row["fall_rate"] == pytest.approx(np.mean(falls))
+    velocity = np.concatenate([np.array(r.velocity)[:, 0] for r in records])
+    assert np.isfinite(velocity).all()
+    assert row["commanded_offset"] == 0.5 and row["commanded_duty"] == pytest.approx(0.6)
+    # And through the command line, as JSON, with the figure.
+    figure = tmp_path / "fig5.png"
+    code = cli_main(
+        [
+            "evaluate",
+            str(run),
+            "--speeds",
+            "0.5",
+            "--episodes",
+            "1",
+            "--steps",
+            "40",
+            "--json",
+            "--figure",
+            str(figure),
+        ]
+    )
+    assert code == 0 and figure.stat().st_size > 10_000
+
+
+def test_evaluate_json_is_strict(trained, capsys):
+    _, run = trained
+    cli_main(
+        ["evaluate", str(run), "--speeds", "0.5", "--episodes", "1", "--steps", "30", "--json"]
+    )
+    rows = json.loads(capsys.readouterr().out)
+    assert rows[0]["gait"] == "walk" and set(rows[0]) >= {
+        "fall_rate",
+        "vx_error",
+        "phase_offset",
+        "duty_factor_left",
+    }
+
+
+def test_evaluate_bad_agent(tmp_path, capsys):
+    assert cli_main(["evaluate", str(tmp_path / "nope.zip")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_phase_offset_of_a_synthetic_walk():
+    # Left touches down at phi = 0.1, right half a cycle later: offset 0.5.
+    phi = np.arange(400) % 40 / 40
+    left = ((phi - 0.1) % 1.0) < 0.6
+    right = ((phi - 0.6) % 1.0) < 0.6
+    offset = (
+        circular_mean(touchdown_phases(phi, right)) - circular_mean(touchdown_phases(phi, left))
+    ) % 1.0
+    assert offset == pytest.approx(0.5, abs=1e-9)

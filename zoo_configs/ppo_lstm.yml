@@ -1,0 +1,33 @@
+# rl-zoo hyperparameters of MirrorRecurrentPPO (rl-zoo name: ppo_lstm) for every sb3-gaits id.
+# "paper" marks a value from Siekmann et al., Sec. V "Training Details"; other values say why.
+CassieGait-v0: &paper
+  policy: 'PDGainLstmPolicy'        # paper: 2 LSTM layers of 128, linear head, fixed std e^-1
+  n_timesteps: !!float 1.5e8        # paper: training ended after 150,000,000 samples
+  n_envs: 2                         # one env per core of a 2-core machine
+  n_steps: 25000                    # paper: a 50,000-sample buffer (2 envs x 25,000 steps)
+  batch_size: 9600                  # unused by trajectory minibatches; 32 x 300 for reference
+  trajectories_per_batch: 32        # paper: batches of 32 trajectories ...
+  max_trajectory_length: 300        # paper: ... of up to 300 timesteps
+  n_epochs: 4                       # paper: 4 epochs per iteration
+  learning_rate: !!float 1e-4       # paper: 1e-4 for the actor and the critic
+  gamma: 0.99                       # not in the paper; the authors' code used 0.95 to 0.99
+  gae_lambda: 0.95                  # not in the paper; the authors' code used 0.95
+  clip_range: 0.2                   # PPO default; not in the paper
+  ent_coef: 0.0                     # no effect: the std is fixed
+  vf_coef: 0.5                      # SB3 default (the paper trains actor and critic separately)
+  max_grad_norm: 0.5                # SB3 default; the authors' code clipped at 0.05
+  target_kl: 0.02                   # the authors' code stopped an update early at KL 0.02
+  mirror_coef: 0.4                  # mirror loss weight of the authors' older code
+  # Observations normalized, as the authors did; rewards are already in [0, 1].
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  policy_kwargs: "dict(optimizer_kwargs=dict(eps=1e-6))"   # Adam eps of the authors' code
+  callback:
+    - sb3_gaits.callbacks.GaitMonitorCallback
+
+CassieMultiGait-v0: *paper
+CassieStand-v0: *paper
+CassieWalk-v0: *paper
+CassieRun-v0: *paper
+CassieHop-v0: *paper
+CassieGallop-v0: *paper
+CassieSkip-v0: *paper
