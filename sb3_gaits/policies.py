@@ -132,28 +132,45 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
         return output.reshape(steps * n_seq, -1)
 
     def evaluate_trajectories(
-        self, obs: th.Tensor, actions: th.Tensor, lstm_states: RNNStates
-    ) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        self,
+        obs: th.Tensor,
+        actions: th.Tensor,
+        lstm_states: RNNStates,
+        mirrored_obs: th.Tensor | None = None,
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor | None]:
         """Values, log-probabilities and mean actions of a padded batch of trajectories.
 
         :param obs: (T, N, obs_dim), time first.
         :param actions: (T, N, act_dim).
         :param lstm_states: initial actor and critic states, each (layers, N, hidden); zero them
             for trajectories that start an episode.
-        :return: values (T, N), log_prob (T, N), mean actions (T, N, act_dim).
+        :param mirrored_obs: optionally the mirror images of ``obs``; the actor then also runs
+            on them, from a zero state, in the same LSTM call (the batch doubles rather than
+            the number of calls).
+        :return: values (T, N), log_prob (T, N), mean actions (T, N, act_dim), and the mean
+            actions on ``mirrored_obs`` (T, N, act_dim) or None.
         """
         steps, n_seq = obs.shape[:2]
+        actor_obs, actor_state = obs, lstm_states.pi
+        if mirrored_obs is not None:
+            zero = th.zeros_like(actor_state[0])
+            actor_obs = th.cat([obs, mirrored_obs], dim=1)
+            actor_state = (th.cat([actor_state[0], zero], 1), th.cat([actor_state[1], zero], 1))
         latent_pi = self.mlp_extractor.forward_actor(
-            self._run_lstm(self.lstm_actor, obs, lstm_states.pi)
+            self._run_lstm(self.lstm_actor, actor_obs, actor_state)
         )
         latent_vf = self.mlp_extractor.forward_critic(
             self._run_lstm(self.lstm_critic, obs, lstm_states.vf)
         )
-        distribution = self._get_action_dist_from_latent(latent_pi)
+        mean_all = self.action_net(latent_pi).view(steps, actor_obs.shape[1], -1)
+        mean = mean_all[:, :n_seq]
+        distribution = self.action_dist.proba_distribution(
+            mean.reshape(steps * n_seq, -1), self.log_std
+        )
         log_prob = distribution.log_prob(actions.reshape(steps * n_seq, -1))
-        mean = distribution.distribution.mean
         values = self.value_net(latent_vf)
-        return (values.view(steps, n_seq), log_prob.view(steps, n_seq), mean.view(steps, n_seq, -1))
+        mirrored_mean = mean_all[:, n_seq:] if mirrored_obs is not None else None
+        return values.view(steps, n_seq), log_prob.view(steps, n_seq), mean, mirrored_mean
 
     def mean_actions(self, obs: th.Tensor, lstm_states: tuple[th.Tensor, th.Tensor]) -> th.Tensor:
         """Mean actions (T, N, act_dim) of the actor over padded trajectories (T, N, obs_dim)."""
@@ -162,6 +179,35 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
             self._run_lstm(self.lstm_actor, obs, lstm_states)
         )
         return self.action_net(latent_pi).view(steps, n_seq, -1)
+
+    def actor_step(
+        self, obs: th.Tensor, lstm_state: tuple[th.Tensor, th.Tensor]
+    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
+        """One time step of the actor for a batch of envs: mean actions and the next state.
+
+        Equal to the actor LSTM on a length-1 sequence, through the per-layer LSTM cell kernel,
+        which costs about half as much per call (rollouts make one call per step).
+
+        :param obs: (n_envs, obs_dim).
+        :param lstm_state: actor (h, c), each (layers, n_envs, hidden).
+        """
+        layer_input = self.extract_features(obs)
+        lstm = self.lstm_actor
+        hs, cs = [], []
+        for k in range(lstm.num_layers):
+            h, c = th.lstm_cell(
+                layer_input,
+                (lstm_state[0][k], lstm_state[1][k]),
+                getattr(lstm, f"weight_ih_l{k}"),
+                getattr(lstm, f"weight_hh_l{k}"),
+                getattr(lstm, f"bias_ih_l{k}"),
+                getattr(lstm, f"bias_hh_l{k}"),
+            )
+            hs.append(h)
+            cs.append(c)
+            layer_input = h
+        mean = self.action_net(self.mlp_extractor.forward_actor(layer_input))
+        return mean, (th.stack(hs), th.stack(cs))
 
     @property
     def action_std(self) -> float:

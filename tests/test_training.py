@@ -175,3 +175,69 @@ def test_mirror_loss_needs_mirror_maps():
     MirrorRecurrentPPO(
         "PDGainLstmPolicy", "Pendulum-v1", n_steps=32, mirror_coef=0.0, policy_kwargs=SMALL
     ).learn(64)
+
+
+def _stepwise_critic_values(model, buffer):
+    """Critic values of a first rollout, one LSTM step at a time, reset at episode starts."""
+    policy = model.policy
+    n_steps, n_envs = buffer.episode_starts.shape
+    layers, hidden = policy.lstm_critic.num_layers, policy.lstm_critic.hidden_size
+    h, c = th.zeros(layers, n_envs, hidden), th.zeros(layers, n_envs, hidden)
+    values = np.zeros((n_steps, n_envs))
+    with th.no_grad():
+        for t in range(n_steps):
+            keep = th.as_tensor(1.0 - buffer.episode_starts[t], dtype=th.float32).view(1, -1, 1)
+            obs = th.as_tensor(buffer.observations[t], dtype=th.float32)
+            out, (h, c) = policy.lstm_critic(
+                policy.extract_features(obs)[None], (h * keep, c * keep)
+            )
+            values[t] = policy.value_net(policy.mlp_extractor.forward_critic(out[0]))[:, 0]
+    return values
+
+
+@needs_model
+@pytest.mark.parametrize("max_length", [300, 20])
+def test_batched_critic_matches_a_stepwise_critic(max_length):
+    # Values from the batched critic passes must equal a plain step-by-step critic, including
+    # pieces split at max_trajectory_length (a second wave) and episode resets.
+    model = make_model(
+        n_steps=96,
+        max_trajectory_length=max_length,
+        learning_rate=0.0,
+        env_kwargs={"min_pelvis_height": -10.0, "max_tilt": 10.0},
+    )
+    th.nn.init.normal_(model.policy.value_net.weight, std=0.5)
+    model._setup_learn(192, None)
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Nothing(BaseCallback):
+        def _on_step(self):
+            return True
+
+    callback = Nothing()
+    callback.init_callback(model)
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, 96)
+    buffer = model.rollout_buffer
+    np.testing.assert_allclose(buffer.values, _stepwise_critic_values(model, buffer), atol=1e-5)
+
+
+@needs_model
+def test_timeouts_are_bootstrapped():
+    model = make_model(
+        n_steps=64,
+        env_kwargs={"min_pelvis_height": -10.0, "max_tilt": 10.0, "max_episode_steps": 20},
+    )
+    th.nn.init.constant_(model.policy.value_net.bias, 5.0)
+    model._setup_learn(64, None)
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Nothing(BaseCallback):
+        def _on_step(self):
+            return True
+
+    callback = Nothing()
+    callback.init_callback(model)
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, 64)
+    rewards = model.rollout_buffer.rewards
+    # Per-step rewards lie in [0, 1]; at each timeout gamma * V(terminal) ~ 0.99 * 5 is added.
+    assert rewards.max() > 4.0 and np.sum(rewards > 2.0) == 2 * 3

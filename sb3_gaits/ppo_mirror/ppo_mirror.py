@@ -9,11 +9,14 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from sb3_contrib import RecurrentPPO
+from sb3_contrib.common.recurrent.buffers import RecurrentRolloutBuffer
 from sb3_contrib.common.recurrent.type_aliases import RNNStates
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.common.utils import explained_variance
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.utils import explained_variance, obs_as_tensor
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
 
 from sb3_gaits.policies import PDGainLstmPolicy
 
@@ -226,6 +229,168 @@ class MirrorRecurrentPPO(RecurrentPPO):
             mirrored = vec_normalize.normalize_obs(mirrored)
         return mirrored.astype(np.float32)
 
+    # --- rollouts --------------------------------------------------------------------------------
+    def collect_rollouts(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: RecurrentRolloutBuffer,
+        n_rollout_steps: int,
+    ) -> bool:
+        """Collect a rollout, stepping only the actor per time step.
+
+        Stock RecurrentPPO runs the actor and the critic LSTM at every step. Here each step
+        runs the actor alone (:meth:`PDGainLstmPolicy.actor_step`); the critic then evaluates
+        the whole rollout in a few batched passes over its trajectories
+        (:meth:`_evaluate_critic`), which gives the same values (tests check it) for a fraction
+        of the per-step cost. Timeouts are bootstrapped with the value of the terminal
+        observation, as in stock SB3.
+        """
+        if not isinstance(self.policy, PDGainLstmPolicy):
+            return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+        # A step's math is a few small matrix products: waking torch's intra-op threads costs
+        # more than it saves (measured: 125 against 600 us per LSTM cell call on 2 cores), and
+        # the env workers need the cores. The update uses all threads again.
+        threads = th.get_num_threads()
+        th.set_num_threads(1)
+        try:
+            return self._collect(env, callback, rollout_buffer, n_rollout_steps)
+        finally:
+            th.set_num_threads(threads)
+
+    def _collect(self, env, callback, rollout_buffer, n_rollout_steps) -> bool:
+        policy, buffer = self.policy, rollout_buffer
+        policy.set_training_mode(False)
+        buffer.reset()
+        callback.on_rollout_start()
+        std = th.exp(policy.log_std).detach()
+        log_norm = (policy.log_std + 0.5 * np.log(2 * np.pi)).sum().detach()
+        actor_state = self._last_lstm_states.pi
+        critic_state = self._last_lstm_states.vf
+        low, high = self.action_space.low, self.action_space.high
+        truncations: list[tuple[int, int, np.ndarray]] = []
+
+        for step in range(n_rollout_steps):
+            starts = self._last_episode_starts
+            # Stored as stock does: the state before the reset an episode start applies.
+            buffer.hidden_states_pi[step] = actor_state[0].cpu().numpy()
+            buffer.cell_states_pi[step] = actor_state[1].cpu().numpy()
+            keep = th.as_tensor(1.0 - starts, dtype=th.float32, device=self.device).view(1, -1, 1)
+            with th.no_grad():
+                obs = obs_as_tensor(self._last_obs, self.device)
+                mean, actor_state = policy.actor_step(
+                    obs, (actor_state[0] * keep, actor_state[1] * keep)
+                )
+                actions = mean + std * th.randn_like(mean)
+                log_prob = -(0.5 * ((actions - mean) / std) ** 2).sum(dim=-1) - log_norm
+            actions = actions.cpu().numpy()
+            new_obs, rewards, dones, infos = env.step(np.clip(actions, low, high))
+            self.num_timesteps += env.num_envs
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+            self._update_info_buffer(infos, dones)
+            for i, done in enumerate(dones):
+                if done and infos[i].get("TimeLimit.truncated", False):
+                    truncations.append((step, i, infos[i]["terminal_observation"]))
+            buffer.observations[step] = self._last_obs
+            buffer.actions[step] = actions
+            buffer.rewards[step] = rewards
+            buffer.episode_starts[step] = starts
+            buffer.log_probs[step] = log_prob.cpu().numpy()
+            self._last_obs, self._last_episode_starts = new_obs, dones
+        buffer.pos, buffer.full = n_rollout_steps, True
+
+        with th.no_grad():
+            last_values, critic_state = self._evaluate_critic(buffer, critic_state, truncations)
+        buffer.compute_returns_and_advantage(
+            last_values=last_values, dones=self._last_episode_starts
+        )
+        self._last_lstm_states = RNNStates(actor_state, critic_state)
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _critic_run(self, obs: th.Tensor, lengths: np.ndarray, state):
+        """Critic over padded sequences (T, K, obs_dim) of the given lengths: values (T, K) and
+        the LSTM state at each sequence's true end."""
+        policy = self.policy
+        steps, n_seq = obs.shape[:2]
+        features = policy.extract_features(obs.reshape(steps * n_seq, -1)).view(steps, n_seq, -1)
+        packed = pack_padded_sequence(features, th.as_tensor(lengths), enforce_sorted=False)
+        output, final = policy.lstm_critic(packed, state)
+        output, _ = pad_packed_sequence(output, total_length=steps)
+        latent = policy.mlp_extractor.forward_critic(output.reshape(steps * n_seq, -1))
+        return policy.value_net(latent).view(steps, n_seq), final
+
+    def _evaluate_critic(self, buffer, initial_state, truncations):
+        """Values of every step of the rollout in ``buffer`` (written into it), with the LSTM
+        states the training trajectories start from, the timeout bootstraps, and the values of
+        the observations after the last step.
+
+        The rollout is cut as :meth:`train` cuts it; pieces run in waves, each wave one packed
+        LSTM call, a piece running in the wave after the one its predecessor (the piece before
+        it in the same episode) ran in.
+        """
+        index = split_trajectories(buffer.episode_starts, self.max_trajectory_length)
+        n_envs = buffer.n_envs
+        layers, _, hidden = initial_state[0].shape
+        observations = th.as_tensor(buffer.observations, dtype=th.float32, device=self.device)
+        h0 = th.zeros(layers, len(index), hidden, device=self.device)
+        c0 = th.zeros_like(h0)
+        h_end, c_end = th.zeros_like(h0), th.zeros_like(h0)
+        predecessor = np.full(len(index), -1)
+        wave = np.zeros(len(index), dtype=int)
+        last_piece = np.full(n_envs, -1)
+        for j in np.lexsort((index.start, index.env)):
+            env = index.env[j]
+            if not index.starts_episode[j] and last_piece[env] >= 0:
+                predecessor[j] = last_piece[env]
+                wave[j] = wave[predecessor[j]] + 1
+            elif not index.starts_episode[j]:  # continues an episode of the last rollout
+                h0[:, j], c0[:, j] = initial_state[0][:, env], initial_state[1][:, env]
+            last_piece[env] = j
+        for w in range(wave.max() + 1):
+            pieces = np.flatnonzero(wave == w)
+            for j in pieces[predecessor[pieces] >= 0]:
+                h0[:, j], c0[:, j] = h_end[:, predecessor[j]], c_end[:, predecessor[j]]
+            lengths = index.length[pieces]
+            offsets = np.arange(lengths.max())[:, None]
+            rows = np.minimum(index.start[pieces][None, :] + offsets, buffer.buffer_size - 1)
+            cols = np.repeat(index.env[pieces][None, :], len(offsets), axis=0)
+            state = (h0[:, pieces].contiguous(), c0[:, pieces].contiguous())
+            values, (h_n, c_n) = self._critic_run(observations[rows, cols], lengths, state)
+            valid = offsets < lengths[None, :]
+            buffer.values[rows[valid], cols[valid]] = values.cpu().numpy()[valid]
+            h_end[:, pieces], c_end[:, pieces] = h_n, c_n
+        # train() starts each piece from these: (K, layers, hidden) at (start row, env column).
+        buffer.hidden_states_vf[index.start, :, index.env] = h0.cpu().numpy().swapaxes(0, 1)
+        buffer.cell_states_vf[index.start, :, index.env] = c0.cpu().numpy().swapaxes(0, 1)
+
+        def one_step_values(obs: np.ndarray, pieces: np.ndarray, keep: np.ndarray):
+            state = (h_end[:, pieces] * keep, c_end[:, pieces] * keep)
+            obs_t = th.as_tensor(obs, dtype=th.float32, device=self.device)[None]
+            return self._critic_run(obs_t, np.ones(len(pieces), dtype=np.int64), state)
+
+        ends = index.start + index.length - 1
+        if truncations:
+            # A timeout: add gamma * V(terminal observation), the episode's memory continued.
+            pieces = np.array(
+                [np.flatnonzero((index.env == e) & (ends == t))[0] for t, e, _ in truncations]
+            )
+            terminal = np.stack([obs for _, _, obs in truncations])
+            values, _ = one_step_values(terminal, pieces, th.ones(1, len(pieces), 1))
+            for (t, e, _), value in zip(truncations, values[0].cpu().numpy(), strict=True):
+                buffer.rewards[t, e] += self.gamma * value
+        keep = th.as_tensor(1.0 - self._last_episode_starts, dtype=th.float32).view(1, -1, 1)
+        # Each env's final piece ends at the last step; its end state is carried into the next
+        # rollout, and one more step gives the values of the observations after it.
+        last_values, _ = one_step_values(self._last_obs, last_piece, keep)
+        return last_values[0], (
+            h_end[:, last_piece].contiguous(),
+            c_end[:, last_piece].contiguous(),
+        )
+
     # --- update ----------------------------------------------------------------------------------
     def train(self) -> None:
         if not isinstance(self.policy, PDGainLstmPolicy):
@@ -293,8 +458,11 @@ class MirrorRecurrentPPO(RecurrentPPO):
                     (initial_pi[0][:, chosen_t], initial_pi[1][:, chosen_t]),
                     (initial_vf[0][:, chosen_t], initial_vf[1][:, chosen_t]),
                 )
-                values, log_prob, mean = self.policy.evaluate_trajectories(
-                    observations[rows_t, cols_t], batch["actions"], states
+                values, log_prob, mean, mirrored_mean = self.policy.evaluate_trajectories(
+                    observations[rows_t, cols_t],
+                    batch["actions"],
+                    states,
+                    mirrored_obs[rows_t, cols_t] if use_mirror else None,
                 )
 
                 advantages = batch["advantages"]
@@ -319,10 +487,6 @@ class MirrorRecurrentPPO(RecurrentPPO):
 
                 if use_mirror:
                     mirror_mask = mask & (fresh[chosen_t][None, :] > 0)
-                    zero = th.zeros_like(states.pi[0])
-                    mirrored_mean = self.policy.mean_actions(
-                        mirrored_obs[rows_t, cols_t], (zero, zero.clone())
-                    )
                     remapped = mirrored_mean[..., act_perm] * act_sign
                     if mirror_mask.any():
                         mirror_loss = ((mean - remapped) ** 2).mean(dim=-1)[mirror_mask].mean()
