@@ -44,6 +44,17 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _snapshot(args: argparse.Namespace) -> int:
+    from sb3_gaits.snapshot import snapshot
+
+    try:
+        print(snapshot(args.run, args.dest, args.tensorboard, args.offset))
+    except ValueError as err:
+        print(f"sb3-gaits snapshot: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
 #: Subcommands handed to rl-zoo3 with all their arguments (see sb3_gaits.train etc.).
 PASS_THROUGH = {
     "train": "sb3_gaits.train",
@@ -90,6 +101,24 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--figure", help="write the Fig. 5 force profile to this image")
     evaluate.add_argument("--json", action="store_true", help="print the rows as JSON")
     evaluate.set_defaults(handler=_evaluate)
+
+    snap = commands.add_parser(
+        "snapshot",
+        help="copy a run's newest checkpoint, configs and learning curve into a folder",
+        description="Copy the newest rl_model_<N>_steps.zip of an rl-zoo run folder with its "
+        "VecNormalize statistics, args.yml and config.yml, and write learning_curve.csv, so "
+        "that a long run can be committed and resumed with -i.",
+    )
+    snap.add_argument("run", help="rl-zoo run folder, e.g. logs/ppo_lstm/CassieWalk-v0_1")
+    snap.add_argument("dest", help="folder to write (older checkpoints in it are replaced)")
+    snap.add_argument("--tensorboard", help="TensorBoard folder of the run, for gait scalars")
+    snap.add_argument(
+        "--offset",
+        type=int,
+        default=0,
+        help="samples trained before this run folder began (resumed runs)",
+    )
+    snap.set_defaults(handler=_snapshot)
 
     for name, module in PASS_THROUGH.items():
         commands.add_parser(

@@ -232,3 +232,39 @@ def test_phase_offset_of_a_synthetic_walk():
         circular_mean(touchdown_phases(phi, right)) - circular_mean(touchdown_phases(phi, left))
     ) % 1.0
     assert offset == pytest.approx(0.5, abs=1e-9)
+
+
+def test_snapshot_is_resumable(trained, tmp_path):
+    import csv
+
+    folder, run = trained
+    dest = tmp_path / "snap"
+    assert cli_main(["snapshot", str(run), str(dest), "--tensorboard", str(folder / "tb")]) == 0
+    assert (dest / "rl_model_256_steps.zip").is_file()
+    assert (dest / "rl_model_vecnormalize_256_steps.pkl").is_file()
+    assert (dest / "args.yml").is_file() and (dest / "config.yml").is_file()
+    rows = list(csv.DictReader((dest / "learning_curve.csv").open()))
+    assert rows and rows[0]["samples"] == "50000" and rows[0]["episode_length_mean"]
+    cli_main(
+        [
+            "train",
+            "--env",
+            "CassieWalk-v0",
+            "-n",
+            "128",
+            "-f",
+            str(tmp_path / "logs"),
+            "-i",
+            str(dest / "rl_model_256_steps.zip"),
+            *TINY,
+        ]
+    )
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    resumed = MirrorRecurrentPPO.load(tmp_path / "logs/ppo_lstm/CassieWalk-v0_1/CassieWalk-v0.zip")
+    assert resumed.num_timesteps == 384
+
+
+def test_snapshot_without_checkpoint(tmp_path, capsys):
+    assert cli_main(["snapshot", str(tmp_path), str(tmp_path / "d")]) == 2
+    assert "no rl_model" in capsys.readouterr().err

@@ -1,0 +1,114 @@
+"""``sb3-gaits snapshot RUN DEST``: the resumable state of a training run, small enough to commit.
+
+Copies the newest checkpoint of an rl-zoo run folder (``rl_model_<N>_steps.zip`` and the
+``VecNormalize`` statistics saved beside it, see :mod:`sb3_gaits.zoo`), its ``args.yml`` and
+``config.yml``, and writes ``learning_curve.csv``: per 50,000 samples, the mean episode reward
+and length from the Monitor files and, when TensorBoard logs are given, the mean of the gait
+scalars logged in that span. ``python -m sb3_gaits.train ... -i DEST/rl_model_<N>_steps.zip``
+resumes from it.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+CURVE_BIN = 50_000
+TB_TAGS = ("gait/contact_agreement", "gait/fall_rate", "gait/vx_error", "rollout/ep_rew_mean")
+
+
+def latest_checkpoint(run: Path) -> tuple[Path, int]:
+    """The newest ``rl_model_<N>_steps.zip`` of a run, and N."""
+    found = []
+    for path in run.glob("rl_model_*_steps.zip"):
+        match = re.fullmatch(r"rl_model_(\d+)_steps\.zip", path.name)
+        if match:
+            found.append((int(match.group(1)), path))
+    if not found:
+        raise ValueError(f"no rl_model_<N>_steps.zip checkpoint in {run}")
+    steps, path = max(found)
+    return path, steps
+
+
+def monitor_episodes(run: Path) -> np.ndarray:
+    """(n, 3) array of (end time, reward, length) of every finished episode, by end time."""
+    rows = []
+    for monitor in run.glob("*.monitor.csv"):
+        with monitor.open() as f:
+            lines = [line for line in f if not line.startswith("#")]
+        for row in csv.DictReader(lines):
+            rows.append((float(row["t"]), float(row["r"]), float(row["l"])))
+    rows.sort()
+    return np.array(rows).reshape(-1, 3)
+
+
+def tensorboard_scalars(tb_dir: Path | None) -> dict[str, list[tuple[int, float]]]:
+    if tb_dir is None or not tb_dir.exists():
+        return {}
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    scalars: dict[str, list[tuple[int, float]]] = {}
+    for events in tb_dir.rglob("events.out.tfevents.*"):
+        accumulator = EventAccumulator(str(events), size_guidance={"scalars": 0}).Reload()
+        for tag in accumulator.Tags()["scalars"]:
+            if tag in TB_TAGS:
+                scalars.setdefault(tag, []).extend(
+                    (e.step, e.value) for e in accumulator.Scalars(tag)
+                )
+    return scalars
+
+
+def learning_curve(run: Path, tb_dir: Path | None, offset: int = 0) -> list[dict]:
+    """Rows of the learning curve: samples, mean episode reward and length, gait scalars.
+
+    :param offset: samples trained before this run folder began (a resumed run).
+    """
+    episodes = monitor_episodes(run)
+    samples = offset + np.cumsum(episodes[:, 2]) if len(episodes) else np.zeros(0)
+    scalars = tensorboard_scalars(tb_dir)
+    top = max(
+        [
+            int(samples[-1]) if len(samples) else 0,
+            *[s for values in scalars.values() for s, _ in values],
+        ],
+        default=0,
+    )
+    rows = []
+    for end in range(CURVE_BIN, top + CURVE_BIN, CURVE_BIN):
+        row: dict = {"samples": end}
+        inside = (samples > end - CURVE_BIN) & (samples <= end)
+        row["episode_reward_mean"] = float(episodes[inside, 1].mean()) if inside.any() else ""
+        row["episode_length_mean"] = float(episodes[inside, 2].mean()) if inside.any() else ""
+        for tag in TB_TAGS:
+            values = [v for s, v in scalars.get(tag, []) if end - CURVE_BIN < s <= end]
+            row[tag.split("/")[-1]] = float(np.mean(values)) if values else ""
+        rows.append(row)
+    return rows
+
+
+def snapshot(
+    run: str | Path, dest: str | Path, tb_dir: str | Path | None = None, offset: int = 0
+) -> Path:
+    """Copy the resumable state of ``run`` into ``dest`` (replacing an older snapshot)."""
+    run, dest = Path(run), Path(dest)
+    checkpoint, steps = latest_checkpoint(run)
+    stats = checkpoint.with_name(f"rl_model_vecnormalize_{steps}_steps.pkl")
+    dest.mkdir(parents=True, exist_ok=True)
+    for old in [*dest.glob("rl_model_*_steps.zip"), *dest.glob("rl_model_vecnormalize_*.pkl")]:
+        old.unlink()
+    shutil.copy2(checkpoint, dest / checkpoint.name)
+    if stats.is_file():
+        shutil.copy2(stats, dest / stats.name)
+    for meta in ("args.yml", "config.yml"):
+        for found in run.glob(f"*/{meta}"):
+            shutil.copy2(found, dest / meta)
+    rows = learning_curve(run, Path(tb_dir) if tb_dir else None, offset)
+    with (dest / "learning_curve.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["samples"])
+        writer.writeheader()
+        writer.writerows(rows)
+    return dest / checkpoint.name
