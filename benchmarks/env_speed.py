@@ -6,8 +6,8 @@ Prints, from one run on this machine:
 - env steps per second of ``gymnasium.make("CassieGait-v0")`` under small random actions
   (resets included), dynamics randomization on;
 - the physics limit measured in the same run: the raw ``mj_step(nstep=frame_skip)`` rate of the
-  same model replaying the very states the env visited, i.e. mj_step's rate divided by the
-  physics steps per action, and the same from a standing pose;
+  same model replaying the very states the env visited (interleaved with the env steps), i.e.
+  mj_step's rate divided by the physics steps per action, and the same from a standing pose;
 - the ratio of the two;
 - DummyVecEnv with one env, and SubprocVecEnv totals with 1, 2 and 4 workers.
 """
@@ -25,41 +25,38 @@ import numpy as np
 import sb3_gaits  # noqa: F401  (registers the ids)
 
 
-def env_rate(env_id: str, n_steps: int, seed: int = 0, **kwargs):
+def env_and_limit_rates(env_id: str, n_steps: int, seed: int = 0, **kwargs):
+    """Env steps per second, and the physics limit on the very states the env visits.
+
+    Each env step is followed by a replay of the state it started from in a second MjData of
+    the same model: ``mj_step(nstep=frame_skip)`` alone, timed. Interleaving the two makes
+    them see the same machine conditions (these machines drift by tens of percent between
+    runs a minute apart).
+    """
     env = gym.make(env_id, **kwargs)
     base = env.unwrapped
+    m = base.model
+    replay = mujoco.MjData(m)
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-0.1, 0.1, (n_steps, env.action_space.shape[0]))
     env.reset(seed=seed)
-    states = []
-    start = time.perf_counter()
-    for a in actions:
-        _, _, terminated, truncated, _ = env.step(a)
-        if terminated or truncated:
-            env.reset()
-    elapsed = time.perf_counter() - start
-    # Record the visited states (a second, untimed pass with the same seed and actions).
-    env.reset(seed=seed)
+    env_time = physics_time = 0.0
     for a in actions:
         d = base.data
-        states.append((d.qpos.copy(), d.qvel.copy(), base.frame_skip))
+        replay.qpos[:], replay.qvel[:] = d.qpos, d.qvel
+        start = time.perf_counter()
         _, _, terminated, truncated, _ = env.step(a)
+        env_time += time.perf_counter() - start
+        replay.ctrl[:] = d.ctrl  # the targets this step used; the gains are in the model
+        mujoco.mj_forward(m, replay)
+        start = time.perf_counter()
+        mujoco.mj_step(m, replay, nstep=base.frame_skip)
+        physics_time += time.perf_counter() - start
         if terminated or truncated:
+            start = time.perf_counter()
             env.reset()
-    return n_steps / elapsed, states, base
-
-
-def replay_rate(base, states):
-    """mj_step(nstep=frame_skip) from each recorded state: actions per second of pure physics."""
-    m, d = base.model, base.data
-    total = 0.0
-    for qpos, qvel, frame_skip in states:
-        d.qpos[:], d.qvel[:] = qpos, qvel
-        mujoco.mj_forward(m, d)
-        t = time.perf_counter()
-        mujoco.mj_step(m, d, nstep=frame_skip)
-        total += time.perf_counter() - t
-    return len(states) / total
+            env_time += time.perf_counter() - start
+    return n_steps / env_time, n_steps / physics_time, base
 
 
 def standing_rate(base, seconds: float = 3.0):
@@ -101,8 +98,7 @@ def main():
         ("2 kHz physics (default)", {}),
         ("1 kHz physics", {"physics_dt": "1kHz"}),
     ]:
-        rate, states, base = env_rate("CassieGait-v0", args.steps, **kwargs)
-        limit = replay_rate(base, states)
+        rate, limit, base = env_and_limit_rates("CassieGait-v0", args.steps, **kwargs)
         stand = standing_rate(base) / base.nominal_frame_skip
         print(
             f"{label}: env {rate:7.1f} steps/s | physics limit on the same states "
