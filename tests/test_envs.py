@@ -357,3 +357,53 @@ def test_mirror_state_is_consistent_with_kinematics():
 
 def test_package_exports_env_ids():
     assert sb3_gaits.ENV_IDS is ENV_IDS
+
+
+@pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
+def test_env_reward_equals_the_reward_library(env_id):
+    from sb3_gaits.envs.multi_gait import foot_symmetry_error
+    from sb3_gaits.rewards import (
+        Measurements,
+        multi_gait_reward,
+        omega,
+        q_hop_symmetry,
+        q_standing_cost,
+        single_gait_reward,
+        step_measurements,
+    )
+
+    env = gym.make(env_id)
+    env.reset(seed=2)
+    rng = np.random.default_rng(2)
+    for _ in range(30):
+        gait = env.get_wrapper_attr("gait")
+        _, reward, terminated, truncated, info = env.step(rng.uniform(-0.3, 0.3, 30))
+        if terminated or truncated:
+            break
+        w = float(omega(gait.swing_ratio))
+        q = step_measurements(
+            info["foot_force"],
+            info["foot_velocity"],
+            info["command"],
+            info["pelvis_velocity"],
+            info["pelvis_orientation"],
+            info["target_orientation"],
+            info["action"],
+            info["previous_action"],
+            info["motor_torque"],
+            info["pelvis_angular_velocity"],
+            info["pelvis_acceleration"],
+            w,
+        )
+        coef = gait.exact_expected_coefficients(info["phi"])
+        if env_id == "CassieGait-v0":
+            expected = single_gait_reward(coef, Measurements.from_array(q))
+        else:
+            err = foot_symmetry_error(info["foot_position"])
+            m = Measurements.from_array(
+                q, q_hop_symmetry(err, *gait.offsets), q_standing_cost(err, q[7])
+            )
+            expected = multi_gait_reward(coef, m, w)
+        assert reward == pytest.approx(expected.total, abs=1e-4)
+        for name, value in expected.components.items():
+            assert info[f"reward_{name}"] == pytest.approx(value, abs=1e-4)

@@ -112,8 +112,9 @@ class CassieEnv(gym.Env):
 
     Zero: the reward is composed by the gait wrapper from what ``info`` reports each step:
     ``foot_force`` (2, 3) summed contact force on each foot, N, world frame;
-    ``foot_velocity`` (2, 3) linear velocity of each foot body, m/s; ``foot_position`` (2, 3)
-    each foot relative to the pelvis in the heading frame; ``pelvis_velocity`` (3,) world;
+    ``foot_velocity`` (2, 3) linear velocity of each foot body, m/s; with
+    ``measure_foot_position``, ``foot_position`` (2, 3) each foot relative to the pelvis in the
+    heading frame; ``pelvis_velocity`` (3,) world;
     ``pelvis_orientation`` (4,); ``target_orientation`` (4,) (straight ahead);
     ``pelvis_angular_velocity`` (3,); ``pelvis_acceleration`` (3,), world, finite difference
     over the step (no gravity); ``motor_torque`` (10,) motor-side torque, N*m; ``action`` and
@@ -143,6 +144,7 @@ class CassieEnv(gym.Env):
     | ``max_tilt`` | 0.35 | fall tilt of the pelvis from upright, rad (20 deg) |
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
     | ``width``, ``height`` | 480, 360 | ``rgb_array`` frame size |
+    | ``measure_foot_position`` | False | also report ``info["foot_position"]`` (multi-gait) |
 
     A 1 kHz physics step (``physics_dt="1kHz"``) halves the cost of a policy step; PD then
     runs at 1 kHz, which the model stays stable at, but contacts and the PD loop are coarser
@@ -166,6 +168,7 @@ class CassieEnv(gym.Env):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
+        measure_foot_position: bool = False,
     ):
         if isinstance(physics_dt, str):
             if physics_dt not in PHYSICS_PRESETS:
@@ -193,6 +196,7 @@ class CassieEnv(gym.Env):
         self.reset_noise_scale = float(reset_noise_scale)
         self.min_pelvis_height = float(min_pelvis_height)
         self.max_tilt = float(max_tilt)
+        self.measure_foot_position = bool(measure_foot_position)
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
 
@@ -419,7 +423,6 @@ class CassieEnv(gym.Env):
         return {
             "foot_force": self.foot_forces(),
             "foot_velocity": self.foot_velocities(),
-            "foot_position": self._foot_positions(),
             "pelvis_velocity": d.qvel[0:3].copy(),
             "pelvis_orientation": d.qpos[3:7].copy(),
             "target_orientation": np.array([1.0, 0.0, 0.0, 0.0]),
@@ -432,6 +435,7 @@ class CassieEnv(gym.Env):
             "dt": 0.0,
             "fell": fell,
             "physics_error": physics_error,
+            **({"foot_position": self._foot_positions()} if self.measure_foot_position else {}),
         }
 
     # --- mirroring -------------------------------------------------------------------------------

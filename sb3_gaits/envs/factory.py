@@ -41,4 +41,6 @@ def make_cassie_multi_gait_env(
     :param multi_gait_kwargs: :class:`MultiGaitWrapper` arguments (sampling ranges, ...).
     :param cassie_kwargs: :class:`CassieEnv` arguments.
     """
+    # The transition penalties measure the distance between the feet.
+    cassie_kwargs.setdefault("measure_foot_position", True)
     return MultiGaitWrapper(CassieEnv(**cassie_kwargs), weights, **(multi_gait_kwargs or {}))

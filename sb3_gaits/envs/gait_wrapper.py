@@ -22,12 +22,11 @@ from sb3_gaits.envs.layout import ObservationLayout
 from sb3_gaits.envs.mirror import SignedPermutation, swap_halves
 from sb3_gaits.fidelity import CONTACT_FORCE_THRESHOLD
 from sb3_gaits.rewards import (
+    MEASUREMENT_NAMES,
     GaitSpec,
-    Measurements,
-    RewardBreakdown,
     RewardWeights,
+    component_weights,
     make_gait,
-    single_gait_reward,
     step_measurements,
 )
 from sb3_gaits.rewards import omega as locomotion_weight
@@ -78,6 +77,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
     ):
         super().__init__(env)
         self.contact_threshold = float(contact_threshold)
+        self._reward_keys = [f"reward_{name}" for name in self.term_names]
         self.gait = make_gait(gait)
         self._omega = float(locomotion_weight(self.gait.swing_ratio))
         self._duty = self.gait.duty_factor()
@@ -134,11 +134,15 @@ class PeriodicGaitWrapper(gym.Wrapper):
 
     def step(self, action):
         obs, _, terminated, truncated, info = self.env.step(action)
-        breakdown = self._reward(info)
-        if info.get("fell") or info.get("physics_error"):
-            breakdown = RewardBreakdown(0.0, dict.fromkeys(breakdown.components, 0.0))
-        for name, value in breakdown.components.items():
-            info[f"reward_{name}"] = value
+        if info["fell"] or info["physics_error"]:
+            values, beta = [0.0] * len(self._reward_keys), 0.0
+        else:
+            w, q = self.weighted_terms(info)
+            values, beta = (w * q).tolist(), self.weights.beta
+        for key, value in zip(self._reward_keys, values, strict=True):
+            info[key] = value
+        info["reward_bias"] = beta
+        reward = beta + sum(values)
         info["phi"] = self.phi
         # For gait-fidelity metrics: measured contact against the commanded schedule.
         force = info["foot_force"]
@@ -151,7 +155,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self._after_step(info)
         return (
             self._full_observation(obs),
-            breakdown.total,
+            reward,
             terminated,
             truncated,
             info,
@@ -161,9 +165,13 @@ class PeriodicGaitWrapper(gym.Wrapper):
         """Hook for subclasses that switch gaits mid-episode."""
 
     # --- reward -----------------------------------------------------------------------------------
-    def measurements(self, info: dict) -> Measurements:
-        """The q_i of one step from the inner env's ``info`` (paper Appendix table)."""
-        q = step_measurements(
+    #: Names of the weighted terms, in the order of :meth:`weighted_terms`.
+    term_names: tuple[str, ...] = MEASUREMENT_NAMES
+
+    def measurements(self, info: dict) -> NDArray[np.float64]:
+        """The Appendix q_i of one step from the inner env's ``info``, ``MEASUREMENT_NAMES``
+        order."""
+        return step_measurements(
             info["foot_force"],
             info["foot_velocity"],
             info["command"],
@@ -177,11 +185,11 @@ class PeriodicGaitWrapper(gym.Wrapper):
             info["pelvis_acceleration"],
             self._omega,
         )
-        return Measurements.from_array(q)
 
-    def _reward(self, info: dict) -> RewardBreakdown:
+    def weighted_terms(self, info: dict) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(w_i, q_i) of this step: R = beta + sum_i w_i q_i (see ``component_weights``)."""
         coefficients = self.gait.expected_coefficients(self.phi)
-        return single_gait_reward(coefficients, self.measurements(info), self.weights)
+        return component_weights(coefficients, self.weights), self.measurements(info)
 
     # --- mirroring -------------------------------------------------------------------------------
     def _build_mirrors(self) -> None:

@@ -9,9 +9,10 @@ from numpy.typing import NDArray
 
 from sb3_gaits.envs.gait_wrapper import PeriodicGaitWrapper
 from sb3_gaits.rewards import (
-    RewardBreakdown,
+    MEASUREMENT_NAMES,
+    TRANSITION_NAMES,
     RewardWeights,
-    multi_gait_reward,
+    component_weights,
     q_hop_symmetry,
     q_standing_cost,
     two_beat_gait,
@@ -103,15 +104,19 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         if locomotion_weight(self.gait.swing_ratio) < 0.5:
             self.env.unwrapped.command = np.zeros(2)
 
-    def _reward(self, info: dict) -> RewardBreakdown:
-        m = self.measurements(info)
+    term_names = MEASUREMENT_NAMES + TRANSITION_NAMES
+
+    def weighted_terms(self, info: dict) -> tuple[NDArray, NDArray]:
+        if "foot_position" not in info:
+            raise ValueError(
+                "MultiGaitWrapper needs the inner env to report info['foot_position'] "
+                "(CassieEnv(measure_foot_position=True))"
+            )
+        q = self.measurements(info)
         err_sym = foot_symmetry_error(info["foot_position"])
-        m = type(m)(
-            **{
-                **m.__dict__,
-                "hop_symmetry": float(q_hop_symmetry(err_sym, *self.gait.offsets)),
-                "standing_cost": float(q_standing_cost(err_sym, m.action_diff)),
-            }
-        )
-        w = float(locomotion_weight(self.gait.swing_ratio))
-        return multi_gait_reward(self.gait.expected_coefficients(self.phi), m, w, self.weights)
+        transition = [
+            float(q_standing_cost(err_sym, q[MEASUREMENT_NAMES.index("action_diff")])),
+            float(q_hop_symmetry(err_sym, *self.gait.offsets)),
+        ]
+        w = component_weights(self.gait.expected_coefficients(self.phi), self.weights, self._omega)
+        return w, np.concatenate([q, transition])

@@ -4,15 +4,15 @@ Pure numpy and scipy, no simulator: every piece can be used and tested on its ow
 """
 
 from sb3_gaits.rewards.composition import (
+    MEASUREMENT_NAMES,
+    TRANSITION_NAMES,
     Measurements,
     RewardBreakdown,
     RewardWeights,
-    bipedal_terms,
-    command_terms,
+    component_weights,
     compose_reward,
     multi_gait_reward,
     single_gait_reward,
-    smooth_terms,
 )
 from sb3_gaits.rewards.gait import (
     DEFAULT_KAPPA,
@@ -50,8 +50,9 @@ __all__ = [
     "Phase",
     "RewardBreakdown",
     "RewardWeights",
-    "bipedal_terms",
-    "command_terms",
+    "MEASUREMENT_NAMES",
+    "TRANSITION_NAMES",
+    "component_weights",
     "compose_reward",
     "expected_indicator",
     "lifted_vonmises_cdf",
@@ -68,7 +69,6 @@ __all__ = [
     "q_standing_cost",
     "q_torque",
     "single_gait_reward",
-    "smooth_terms",
     "step_measurements",
     "symmetric_gait",
     "two_beat_gait",

@@ -79,6 +79,23 @@ class Measurements:
     hop_symmetry: float = 0.0
     standing_cost: float = 0.0
 
+    def as_array(self) -> NDArray[np.float64]:
+        """The 10 measurements in ``MEASUREMENT_NAMES`` order, then the two penalties."""
+        return np.array(
+            [
+                *self.foot_force,
+                *self.foot_speed,
+                self.x_speed,
+                self.y_speed,
+                self.orientation,
+                self.action_diff,
+                self.torque,
+                self.pelvis_acc,
+                self.standing_cost,
+                self.hop_symmetry,
+            ]
+        )
+
     @classmethod
     def from_array(
         cls, q: NDArray, hop_symmetry: float = 0.0, standing_cost: float = 0.0
@@ -116,52 +133,56 @@ def compose_reward(beta: float, terms: Iterable[tuple[str, float, float]]) -> Re
     return RewardBreakdown(total=float(sum(components.values())), components=components)
 
 
-def bipedal_terms(
-    coefficients: ArrayLike, measurements: Measurements, weight: float
-) -> list[tuple[str, float, float]]:
-    """Terms of weight * E[R_bipedal] (Eq. 2) from E[C] of shape (2, 2): (foot, force/speed).
+#: Order of the Appendix measurements, as :func:`sb3_gaits.rewards.terms.step_measurements`
+#: returns them and :func:`component_weights` weighs them.
+MEASUREMENT_NAMES = (
+    "foot_force_left",
+    "foot_force_right",
+    "foot_speed_left",
+    "foot_speed_right",
+    "x_speed",
+    "y_speed",
+    "orientation",
+    "action_diff",
+    "torque",
+    "pelvis_acc",
+)
+#: The multi-gait transition penalties, after the measurements.
+TRANSITION_NAMES = ("standing_cost", "hop_symmetry")
 
-    Averaged over the feet (see the module docstring on group normalization).
+
+def component_weights(
+    coefficients: ArrayLike,
+    weights: RewardWeights | None = None,
+    locomotion_weight: float | None = None,
+) -> NDArray[np.float64]:
+    """The w_i of R = beta + sum_i w_i q_i, in ``MEASUREMENT_NAMES`` order.
+
+    - foot terms (Eq. 2): w = w_bipedal / 2 * E[C] of that foot and quantity (the mean over
+      the feet, see the module docstring on group normalization);
+    - R_cmd and R_smooth: w = -w_group / 3 (the mean of the three, coefficient -1 over the
+      whole cycle);
+    - with ``locomotion_weight`` (omega), the multi-gait penalties follow in
+      ``TRANSITION_NAMES`` order: w_standing (omega - 1) and -w_hop_symmetry.
+
+    :param coefficients: E[C] of both feet at this step, shape (2, 2): (foot, force/speed),
+        from :meth:`GaitSpec.expected_coefficients`.
+    :param weights: group weights.
+    :param locomotion_weight: omega of the commanded swing ratio, for R_multi; None for the
+        single-gait reward.
     """
+    weights = weights or RewardWeights()
     coefficients = np.asarray(coefficients, dtype=np.float64)
-    weight = weight / len(FOOT_NAMES)
-    terms = []
-    for foot, foot_name in enumerate(FOOT_NAMES):
-        terms.append(
-            (
-                f"foot_force_{foot_name}",
-                weight * coefficients[foot, 0],
-                measurements.foot_force[foot],
-            )
-        )
-        terms.append(
-            (
-                f"foot_speed_{foot_name}",
-                weight * coefficients[foot, 1],
-                measurements.foot_speed[foot],
-            )
-        )
-    return terms
-
-
-def command_terms(measurements: Measurements, weight: float) -> list[tuple[str, float, float]]:
-    """Terms of weight * R_cmd: -(q_xdot + q_ydot + q_orientation) / 3 (Sec. IV)."""
-    weight = weight / 3.0
-    return [
-        ("x_speed", -weight, measurements.x_speed),
-        ("y_speed", -weight, measurements.y_speed),
-        ("orientation", -weight, measurements.orientation),
-    ]
-
-
-def smooth_terms(measurements: Measurements, weight: float) -> list[tuple[str, float, float]]:
-    """Terms of weight * R_smooth: -(q_action_diff + q_torque + q_pelvis_acc) / 3 (Sec. IV)."""
-    weight = weight / 3.0
-    return [
-        ("action_diff", -weight, measurements.action_diff),
-        ("torque", -weight, measurements.torque),
-        ("pelvis_acc", -weight, measurements.pelvis_acc),
-    ]
+    n = len(MEASUREMENT_NAMES) + (0 if locomotion_weight is None else len(TRANSITION_NAMES))
+    w = np.empty(n)
+    w[0:2] = coefficients[:, 0] * (weights.bipedal / len(FOOT_NAMES))
+    w[2:4] = coefficients[:, 1] * (weights.bipedal / len(FOOT_NAMES))
+    w[4:7] = -weights.cmd / 3.0
+    w[7:10] = -weights.smooth / 3.0
+    if locomotion_weight is not None:
+        w[10] = weights.standing * (locomotion_weight - 1.0)
+        w[11] = -weights.hop_symmetry
+    return w
 
 
 def single_gait_reward(
@@ -175,13 +196,9 @@ def single_gait_reward(
     :param weights: group weights and bias.
     """
     weights = weights or RewardWeights()
+    w = component_weights(coefficients, weights)
     return compose_reward(
-        weights.beta,
-        [
-            *bipedal_terms(coefficients, measurements, weights.bipedal),
-            *command_terms(measurements, weights.cmd),
-            *smooth_terms(measurements, weights.smooth),
-        ],
+        weights.beta, zip(MEASUREMENT_NAMES, w, measurements.as_array()[:10], strict=True)
     )
 
 
@@ -199,17 +216,6 @@ def multi_gait_reward(
     :param weights: group weights and bias.
     """
     weights = weights or RewardWeights()
-    return compose_reward(
-        weights.beta,
-        [
-            *bipedal_terms(coefficients, measurements, weights.bipedal),
-            *command_terms(measurements, weights.cmd),
-            *smooth_terms(measurements, weights.smooth),
-            (
-                "standing_cost",
-                weights.standing * (locomotion_weight - 1.0),
-                measurements.standing_cost,
-            ),
-            ("hop_symmetry", -weights.hop_symmetry, measurements.hop_symmetry),
-        ],
-    )
+    w = component_weights(coefficients, weights, locomotion_weight)
+    names = MEASUREMENT_NAMES + TRANSITION_NAMES
+    return compose_reward(weights.beta, zip(names, w, measurements.as_array(), strict=True))

@@ -233,6 +233,16 @@ class GaitSpec:
                     out[..., foot] &= ~inside
         return out
 
+    @cached_property
+    def _swing_intervals(self) -> list[tuple[int, float, float]]:
+        """(foot, global start, length) of every swing phase, for the scalar schedule."""
+        return [
+            (foot, float(p.start - theta), float(p.length))
+            for foot, (seq, theta) in enumerate(zip(self.phases, self.offsets, strict=True))
+            for p in seq
+            if p.is_swing
+        ]
+
     def duty_factor(self) -> NDArray[np.float64]:
         """Commanded share of the cycle in stance, per foot, shape (2,)."""
         return 1.0 - np.array([sum(p.length for p in seq if p.is_swing) for seq in self.phases])
