@@ -177,6 +177,20 @@ def test_mirror_loss_needs_mirror_maps():
     ).learn(64)
 
 
+def collect_one_rollout(model, n_steps):
+    """One collect_rollouts call, as learn() makes it, with a callback that does nothing."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Nothing(BaseCallback):
+        def _on_step(self):
+            return True
+
+    model._setup_learn(n_steps * model.n_envs, None)
+    callback = Nothing()
+    callback.init_callback(model)
+    assert model.collect_rollouts(model.env, callback, model.rollout_buffer, n_steps)
+
+
 def _stepwise_critic_values(model, buffer):
     """Critic values of a first rollout, one LSTM step at a time, reset at episode starts."""
     policy = model.policy
@@ -207,16 +221,7 @@ def test_batched_critic_matches_a_stepwise_critic(max_length):
         env_kwargs={"min_pelvis_height": -10.0, "max_tilt": 10.0},
     )
     th.nn.init.normal_(model.policy.value_net.weight, std=0.5)
-    model._setup_learn(192, None)
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class Nothing(BaseCallback):
-        def _on_step(self):
-            return True
-
-    callback = Nothing()
-    callback.init_callback(model)
-    model.collect_rollouts(model.env, callback, model.rollout_buffer, 96)
+    collect_one_rollout(model, 96)
     buffer = model.rollout_buffer
     np.testing.assert_allclose(buffer.values, _stepwise_critic_values(model, buffer), atol=1e-5)
 
@@ -228,16 +233,7 @@ def test_timeouts_are_bootstrapped():
         env_kwargs={"min_pelvis_height": -10.0, "max_tilt": 10.0, "max_episode_steps": 20},
     )
     th.nn.init.constant_(model.policy.value_net.bias, 5.0)
-    model._setup_learn(64, None)
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class Nothing(BaseCallback):
-        def _on_step(self):
-            return True
-
-    callback = Nothing()
-    callback.init_callback(model)
-    model.collect_rollouts(model.env, callback, model.rollout_buffer, 64)
+    collect_one_rollout(model, 64)
     rewards = model.rollout_buffer.rewards
     # Per-step rewards lie in [0, 1]; at each timeout gamma * V(terminal) ~ 0.99 * 5 is added.
     assert rewards.max() > 4.0 and np.sum(rewards > 2.0) == 2 * 3
