@@ -1,7 +1,9 @@
 """``python -m sb3_gaits.train`` (also ``sb3-gaits train``): rl-zoo3's train for sb3-gaits.
 
 All of rl-zoo3's flags work (``-n``, ``--env-kwargs``, ``--vec-env subproc``, ``-tb``, ``-i``,
-``--seed``, ``-f``, ``--save-freq``, ...). Defaults filled in when not given: ``--algo ppo_lstm``
+``--seed``, ``-f``, ``--save-freq``, ...), plus ``--vec-env ray`` (environments in Ray actors,
+:class:`sb3_gaits.ray_vec_env.RayVecEnv`; ``--envs-per-actor N`` of them per actor; a cluster
+is joined through ``RAY_ADDRESS``). Defaults filled in when not given: ``--algo ppo_lstm``
 (our :class:`MirrorRecurrentPPO`), ``--conf-file zoo_configs/ppo_lstm.yml``, ``--gym-packages
 sb3_gaits`` and the progress bar. ``--gait NAME`` is short for ``--env CassieName-v0``.
 
@@ -15,11 +17,21 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-from sb3_gaits.zoo import ALGO, CONF_FILE, expand_gait_option, run_zoo, with_defaults
+from sb3_gaits.zoo import (
+    ALGO,
+    CONF_FILE,
+    expand_gait_option,
+    extract_ray_options,
+    run_zoo,
+    use_ray_vec_env,
+    with_defaults,
+)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+    argv, envs_per_actor = extract_ray_options(argv)
+    use_ray_vec_env(envs_per_actor)
     argv = with_defaults(
         argv,
         [

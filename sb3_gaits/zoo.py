@@ -37,6 +37,11 @@ def _experiment_manager_class():
         VecNormalize statistics beside it, and ``-i rl_model_<N>_steps.zip`` loads them back
         (stock rl-zoo would look only for the statistics written at the end of a run)."""
 
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            if self.default_vec_env_cls is not None:  # RayVecEnv, see use_ray_vec_env
+                self.vec_env_kwargs = {"envs_per_actor": self.ray_envs_per_actor}
+
         def create_callbacks(self) -> None:
             super().create_callbacks()
             for callback in self.callbacks:
@@ -62,6 +67,47 @@ def _experiment_manager_class():
             return env
 
     return GaitExperimentManager
+
+
+def extract_ray_options(argv: Sequence[str]) -> tuple[list[str], int | None]:
+    """Take ``--vec-env ray`` and ``--envs-per-actor N`` out of ``argv`` (rl-zoo3 knows
+    neither); return the rest and N (None when Ray is not asked for)."""
+    argv, rest, use_ray, per_actor = list(argv), [], False, 1
+    i = 0
+    while i < len(argv):
+        word = argv[i]
+        if word in ("--vec-env", "--envs-per-actor") and i + 1 < len(argv):
+            key, value, i = word, argv[i + 1], i + 2
+        elif word.startswith(("--vec-env=", "--envs-per-actor=")):
+            key, value = word.split("=", 1)
+            i += 1
+        else:
+            rest.append(word)
+            i += 1
+            continue
+        if key == "--envs-per-actor":
+            per_actor = int(value)
+        elif value == "ray":
+            use_ray = True
+        else:
+            rest += [key, value]
+    return rest, (per_actor if use_ray else None)
+
+
+def use_ray_vec_env(envs_per_actor: int | None) -> None:
+    """Make rl-zoo's experiments in this process build their envs as a ``RayVecEnv`` with
+    ``envs_per_actor`` envs per actor, or (None) as rl-zoo's ``--vec-env`` says."""
+    import rl_zoo3.exp_manager
+
+    install_algorithm()
+    manager = rl_zoo3.exp_manager.ExperimentManager
+    if envs_per_actor is None:
+        manager.default_vec_env_cls = None
+        return
+    from sb3_gaits.ray_vec_env import RayVecEnv
+
+    manager.default_vec_env_cls = RayVecEnv
+    manager.ray_envs_per_actor = envs_per_actor
 
 
 def install_algorithm() -> None:

@@ -1,0 +1,207 @@
+"""RayVecEnv on a local Ray instance bound to loopback."""
+
+import os
+import sys
+
+import cloudpickle
+import gymnasium as gym
+import numpy as np
+import pytest
+
+ray = pytest.importorskip("ray")
+
+from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
+
+from sb3_gaits.ray_vec_env import RayEnvError, RayVecEnv  # noqa: E402
+
+needs_model = pytest.mark.skipif(
+    not os.environ.get("MENAGERIE_ROOT"), reason="no offline Cassie model (MENAGERIE_ROOT)"
+)
+
+
+# The Ray workers cannot import this test module: send its classes by value.
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
+@pytest.fixture(scope="module", autouse=True)
+def local_ray():
+    # Logical CPUs: one per env actor (the default actor request), more than this machine has.
+    ray.init(num_cpus=4, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+class Exploding(gym.Env):
+    """Raises (or kills its process) at a given step, to test fault reporting."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,))
+
+    def __init__(self, fail_at=3, hard=False):
+        self.fail_at, self.hard, self.t = fail_at, hard, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(2, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        if self.t == self.fail_at:
+            if self.hard:
+                os._exit(1)
+            raise RuntimeError("boom")
+        return np.zeros(2, dtype=np.float32), 0.0, False, False, {}
+
+
+def rollout(venv, actions, seed):
+    venv.seed(seed)
+    out = [venv.reset()]
+    for a in actions:
+        obs, reward, done, infos = venv.step(a)
+        out.append((obs, reward, done, [i.get("terminal_observation") for i in infos]))
+    return out
+
+
+@needs_model
+@pytest.mark.parametrize("envs_per_actor", [1, 2])
+def test_identical_trajectories_to_dummy_vec_env(envs_per_actor):
+    n_envs = 3
+    kwargs = dict(env_kwargs={"max_episode_steps": 15})
+    ray_env = make_vec_env(
+        "CassieWalk-v0",
+        n_envs=n_envs,
+        vec_env_cls=RayVecEnv,
+        vec_env_kwargs={"envs_per_actor": envs_per_actor},
+        **kwargs,
+    )
+    dummy = make_vec_env("CassieWalk-v0", n_envs=n_envs, vec_env_cls=DummyVecEnv, **kwargs)
+    actions = np.random.default_rng(0).uniform(-0.5, 0.5, (40, n_envs, 30))
+    a, b = rollout(ray_env, actions, seed=5), rollout(dummy, actions, seed=5)
+    np.testing.assert_array_equal(a[0], b[0])
+    for (oa, ra, da, ta), (ob, rb, db, tb) in zip(a[1:], b[1:], strict=True):
+        np.testing.assert_array_equal(oa, ob)
+        np.testing.assert_array_equal(ra, rb)
+        np.testing.assert_array_equal(da, db)
+        for x, y in zip(ta, tb, strict=True):
+            assert (x is None) == (y is None)
+            if x is not None:
+                np.testing.assert_array_equal(x, y)
+    assert any(d.any() for _, _, d, _ in a[1:])  # episodes did end and reset
+    ray_env.close()
+    dummy.close()
+
+
+@needs_model
+def test_attributes_methods_and_rendering():
+    venv = make_vec_env(
+        "CassieWalk-v0",
+        n_envs=3,
+        vec_env_cls=RayVecEnv,
+        vec_env_kwargs={"envs_per_actor": 2},
+        env_kwargs={"render_mode": "rgb_array", "width": 64, "height": 48},
+    )
+    venv.reset()
+    assert [g.name for g in venv.get_attr("gait")] == ["walk"] * 3
+    mirror = venv.get_attr("observation_mirror", [0])[0]
+    assert len(mirror) == venv.observation_space.shape[0]
+    venv.set_attr("contact_threshold", 55.0, indices=[2])
+    assert venv.get_attr("contact_threshold") == [20.0, 20.0, 55.0]
+    assert venv.env_method("get_wrapper_attr", "contact_threshold", indices=[1, 2]) == [20.0, 55.0]
+    images = venv.get_images()
+    assert len(images) == 3 and images[0].shape == (48, 64, 3)
+    from stable_baselines3.common.monitor import Monitor
+
+    assert venv.env_is_wrapped(Monitor) == [True, True, True]
+    venv.close()
+
+
+def test_failing_env_names_itself():
+    venv = RayVecEnv(
+        [lambda: Exploding(fail_at=99), lambda: Exploding(fail_at=3)], envs_per_actor=1
+    )
+    venv.reset()
+    venv.step(np.zeros((2, 1)))
+    venv.step(np.zeros((2, 1)))
+    with pytest.raises(RayEnvError, match=r"env\(s\) \[1\]"):
+        venv.step(np.zeros((2, 1)))
+    venv.close()
+
+
+def test_dead_actor_names_its_envs_and_does_not_hang():
+    venv = RayVecEnv(
+        [
+            lambda: Exploding(fail_at=99),
+            lambda: Exploding(fail_at=2, hard=True),
+            lambda: Exploding(fail_at=99),
+        ],
+        envs_per_actor=2,
+        timeout_s=60,
+    )
+    venv.reset()
+    venv.step(np.zeros((3, 1)))
+    with pytest.raises(RayEnvError, match=r"env\(s\) \[0, 1\]"):
+        venv.step(np.zeros((3, 1)))
+    venv.close()
+
+
+def test_bad_group_size():
+    with pytest.raises(ValueError, match="envs_per_actor"):
+        RayVecEnv([lambda: Exploding()], envs_per_actor=0)
+
+
+def test_too_many_actors_for_the_cluster_is_an_error_not_a_hang():
+    with pytest.raises(ValueError, match="need 5 CPUs, the Ray cluster has 4"):
+        RayVecEnv([Exploding] * 5, envs_per_actor=1)
+
+
+def test_failing_constructor_names_the_env():
+    def broken():
+        raise OSError("no model here")
+
+    with pytest.raises(RayEnvError, match=r"env\(s\) \[1\]"):
+        RayVecEnv([Exploding, broken], envs_per_actor=1)
+
+
+def test_extract_ray_options():
+    from sb3_gaits.zoo import extract_ray_options
+
+    assert extract_ray_options(["--env", "X", "--vec-env", "ray", "--envs-per-actor", "3"]) == (
+        ["--env", "X"],
+        3,
+    )
+    assert extract_ray_options(["--vec-env=ray"]) == ([], 1)
+    assert extract_ray_options(["--vec-env", "subproc", "-n", "5"]) == (
+        ["--vec-env", "subproc", "-n", "5"],
+        None,
+    )
+
+
+@needs_model
+def test_train_with_vec_env_ray(tmp_path):
+    from sb3_gaits.cli import main as cli_main
+
+    cli_main(
+        [
+            "train",
+            "--env",
+            "CassieWalk-v0",
+            "-n",
+            "128",
+            "-f",
+            str(tmp_path),
+            "--vec-env",
+            "ray",
+            "--envs-per-actor",
+            "2",
+            "--eval-freq",
+            "-1",
+            "--hyperparams",
+            "n_steps:64",
+            "trajectories_per_batch:4",
+            "policy_kwargs:dict(lstm_hidden_size=16)",
+        ]
+    )
+    assert (tmp_path / "ppo_lstm" / "CassieWalk-v0_1" / "CassieWalk-v0.zip").is_file()
+    assert ray.is_initialized()  # it used the running instance and left it running
