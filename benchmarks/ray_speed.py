@@ -38,17 +38,32 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=1500)
     args = parser.parse_args()
-    ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1",
-             log_to_driver=False)
+    ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
     cases = [
-        ("SubprocVecEnv, 2 envs", lambda: make_vec_env("CassieWalk-v0", 2, seed=0,
-                                                        vec_env_cls=SubprocVecEnv)),
-        ("RayVecEnv, 2 envs in 1 actor", lambda: make_vec_env(
-            "CassieWalk-v0", 2, seed=0, vec_env_cls=RayVecEnv,
-            vec_env_kwargs={"envs_per_actor": 2})),
-        ("RayVecEnv, 2 actors of 1 env", lambda: make_vec_env(
-            "CassieWalk-v0", 2, seed=0, vec_env_cls=RayVecEnv,
-            vec_env_kwargs={"envs_per_actor": 1})),
+        (
+            "SubprocVecEnv, 2 envs",
+            lambda: make_vec_env("CassieWalk-v0", 2, seed=0, vec_env_cls=SubprocVecEnv),
+        ),
+        (
+            "RayVecEnv, 2 envs in 1 actor",
+            lambda: make_vec_env(
+                "CassieWalk-v0",
+                2,
+                seed=0,
+                vec_env_cls=RayVecEnv,
+                vec_env_kwargs={"envs_per_actor": 2},
+            ),
+        ),
+        (
+            "RayVecEnv, 2 actors of 1 env",
+            lambda: make_vec_env(
+                "CassieWalk-v0",
+                2,
+                seed=0,
+                vec_env_cls=RayVecEnv,
+                vec_env_kwargs={"envs_per_actor": 1},
+            ),
+        ),
     ]
     for label, build in cases:
         print(f"{label:30s} {rate(build(), args.steps):7.1f} samples/s")

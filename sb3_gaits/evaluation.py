@@ -117,7 +117,10 @@ def evaluate_agent(
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
     agent, env_id = resolve_agent(agent, env_id)
-    model = MirrorRecurrentPPO.load(agent, device="cpu")
+    try:
+        model = MirrorRecurrentPPO.load(agent, device="cpu")
+    except Exception as err:  # a truncated or foreign file fails in many different ways
+        raise ValueError(f"cannot load agent {agent}: {type(err).__name__}: {err}") from err
     stats = find_vecnormalize(agent, env_id)
     rows, records = [], {}
     spec = None

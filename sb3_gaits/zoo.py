@@ -49,7 +49,12 @@ def _experiment_manager_class():
                     callback.save_vecnormalize = True
 
         def _load_pretrained_agent(self, hyperparams, env):
-            model = super()._load_pretrained_agent(hyperparams, env)
+            try:
+                model = super()._load_pretrained_agent(hyperparams, env)
+            except Exception as err:  # truncated or foreign files fail in many ways
+                raise ValueError(
+                    f"cannot resume from {self.trained_agent}: {type(err).__name__}: {err}"
+                ) from err
             # Resuming continues the sample count (checkpoint names, TensorBoard curves and
             # schedules carry on); -n is still the number of further samples.
             model.continue_sample_count = True

@@ -97,6 +97,27 @@ def test_resume_continues_the_sample_count(trained, tmp_path):
     assert model.policy.action_std == pytest.approx(np.exp(-1.0))
 
 
+def test_resume_from_a_corrupt_checkpoint_says_so(trained, tmp_path):
+    _, run = trained
+    corrupt = tmp_path / "rl_model_128_steps.zip"
+    corrupt.write_bytes((run / "rl_model_128_steps.zip").read_bytes()[:3000])
+    with pytest.raises(ValueError, match="cannot resume from"):
+        cli_main(
+            [
+                "train",
+                "--env",
+                "CassieWalk-v0",
+                "-n",
+                "64",
+                "-f",
+                str(tmp_path / "logs"),
+                "-i",
+                str(corrupt),
+                *TINY,
+            ]
+        )
+
+
 def test_train_with_gait_kwargs_and_subproc(tmp_path):
     cli_main(
         [
@@ -221,6 +242,14 @@ def test_evaluate_json_is_strict(trained, capsys):
 def test_evaluate_bad_agent(tmp_path, capsys):
     assert cli_main(["evaluate", str(tmp_path / "nope.zip")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_evaluate_corrupt_agent(trained, tmp_path, capsys):
+    _, run = trained
+    corrupt = tmp_path / "CassieWalk-v0.zip"
+    corrupt.write_bytes((run / "CassieWalk-v0.zip").read_bytes()[:5000])
+    assert cli_main(["evaluate", str(corrupt)]) == 2
+    assert "cannot load agent" in capsys.readouterr().err
 
 
 def test_phase_offset_of_a_synthetic_walk():
