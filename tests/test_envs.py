@@ -407,3 +407,24 @@ def test_env_reward_equals_the_reward_library(env_id):
         assert reward == pytest.approx(expected.total, abs=1e-4)
         for name, value in expected.components.items():
             assert info[f"reward_{name}"] == pytest.approx(value, abs=1e-4)
+
+
+def test_foot_forces_sum_each_contact_on_its_foot():
+    env = gym.make("CassieGait-v0", min_pelvis_height=-1.0, max_tilt=10.0)
+    env.reset(seed=0)
+    base = env.unwrapped
+    m, d = base.model, base.data
+    rng = np.random.default_rng(0)
+    touched = 0
+    for _ in range(120):
+        env.step(rng.uniform(-0.5, 0.5, 30))
+        expected, wrench = np.zeros((2, 3)), np.zeros(6)
+        for i in range(d.ncon):
+            bodies = m.geom_bodyid[d.contact.geom[i]]
+            mujoco.mj_contactForce(m, d, i, wrench)
+            world = d.contact.frame[i].reshape(3, 3).T @ wrench[:3]
+            for foot, body in enumerate(base._foot_body):
+                expected[foot] += world * (int(bodies[1] == body) - int(bodies[0] == body))
+        np.testing.assert_allclose(base.foot_forces(), expected, atol=1e-9)
+        touched += np.any(expected != 0)
+    assert touched > 50

@@ -216,6 +216,7 @@ class CassieEnv(gym.Env):
         self._passive_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in PASSIVE_JOINTS])
         self._passive_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in PASSIVE_JOINTS])
         self._foot_body = np.array([m.body(n).id for n in FOOT_BODIES])
+        self._foot_index = np.array([[0], [1]])
         self._geom_foot = np.full(m.ngeom, -1)
         for foot, body in enumerate(self._foot_body):
             self._geom_foot[m.geom_bodyid == body] = foot
@@ -372,30 +373,30 @@ class CassieEnv(gym.Env):
 
     def _has_fallen(self) -> bool:
         d = self.data
-        height = d.qpos[2] - self.randomizer.floor_height_below(d.qpos[0], d.qpos[1])
-        w, x, y, z = d.qpos[3:7]
+        px, py, pz, w, x, y, z = d.qpos[0:7].tolist()
+        height = pz - self.randomizer.floor_height_below(px, py)
         cos_tilt = 1.0 - 2.0 * (x * x + y * y)  # pelvis z axis . world z
         return bool(height < self.min_pelvis_height or cos_tilt < math.cos(self.max_tilt))
 
     def foot_forces(self) -> NDArray[np.float64]:
         """Summed contact force on each foot (N, world frame), shape (2, 3)."""
         m, d = self.model, self.data
-        forces = np.zeros((2, 3))
         if d.ncon == 0:
-            return forces
+            return np.zeros((2, 3))
         feet = self._geom_foot[d.contact.geom]  # (ncon, 2): foot index of each geom, or -1
-        frames = d.contact.frame
-        wrench = np.zeros(6)
-        for i in np.flatnonzero((feet >= 0).any(axis=1)).tolist():
-            mujoco.mj_contactForce(m, d, i, wrench)
-            # Contact frame rows: normal, two tangents; the force acts on geom2, from geom1.
-            world = frames[i].reshape(3, 3).T @ wrench[:3]
-            foot1, foot2 = feet[i]
-            if foot2 >= 0:
-                forces[foot2] += world
-            if foot1 >= 0:
-                forces[foot1] -= world
-        return forces
+        touching = np.flatnonzero((feet >= 0).any(axis=1))
+        if touching.size == 0:
+            return np.zeros((2, 3))
+        local = np.empty((touching.size, 6))
+        for k, i in enumerate(touching.tolist()):
+            mujoco.mj_contactForce(m, d, i, local[k])
+        # Contact frame rows are the normal and two tangents: world = frame^T f. The force acts
+        # on geom2 and, opposite, on geom1; `sign` adds each contact to the foot it touches.
+        frames = d.contact.frame[touching].reshape(-1, 3, 3)
+        world = np.einsum("ki,kij->kj", local[:, :3], frames)
+        feet = feet[touching]
+        sign = (feet[:, 1] == self._foot_index).astype(float) - (feet[:, 0] == self._foot_index)
+        return sign @ world
 
     def foot_velocities(self) -> NDArray[np.float64]:
         """Linear velocity of each foot body (m/s, world frame), shape (2, 3)."""
