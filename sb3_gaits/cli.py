@@ -55,6 +55,36 @@ def _snapshot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace, train_args: list[str]) -> int:
+    from sb3_gaits.sweep import sweep
+
+    try:
+        rows = sweep(
+            args.gaits,
+            args.seeds,
+            args.out,
+            args.n_timesteps,
+            train_args,
+            args.speeds,
+            args.episodes,
+            args.steps,
+            args.cpus_per_run,
+        )
+    except ValueError as err:
+        print(f"sb3-gaits sweep: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sb3-gaits sweep: interrupted; finished runs are kept", file=sys.stderr)
+        return 130
+    for row in rows:
+        print(
+            f"{row['gait']:8s} seed {row['seed']:<3d} vx {row['vx']:.2f}  falls "
+            f"{row['fall_rate']:.2f}  agreement {row['contact_agreement_left']:.3f} / "
+            f"{row['contact_agreement_right']:.3f}"
+        )
+    return 0
+
+
 #: Subcommands handed to rl-zoo3 with all their arguments (see sb3_gaits.train etc.).
 PASS_THROUGH = {
     "train": "sb3_gaits.train",
@@ -120,6 +150,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     snap.set_defaults(handler=_snapshot)
 
+    sweep = commands.add_parser(
+        "sweep",
+        help="train one run per (gait, seed) as Ray tasks, evaluate each, in one folder",
+        description="One sb3_gaits.train run per (gait, seed) as a Ray task (RAY_ADDRESS joins "
+        "a cluster), each evaluated at the end; finished runs are skipped when the sweep is "
+        "run again. Arguments after -- go to sb3_gaits.train.",
+    )
+    sweep.add_argument("--gaits", nargs="+", required=True, help="gait presets")
+    sweep.add_argument("--seeds", nargs="+", type=int, default=[0])
+    sweep.add_argument("-o", "--out", required=True, help="sweep folder")
+    sweep.add_argument("-n", "--n-timesteps", type=int, required=True, help="samples per run")
+    sweep.add_argument("--speeds", type=float, nargs="+", default=[0.5, 1.0])
+    sweep.add_argument("--episodes", type=int, default=2)
+    sweep.add_argument("--steps", type=int, default=400)
+    sweep.add_argument("--cpus-per-run", type=float, default=2.0)
+    sweep.set_defaults(handler=_sweep)
+
     for name, module in PASS_THROUGH.items():
         commands.add_parser(
             name, help=f"rl-zoo3's {name.replace('-', '_')} ({module})", add_help=False
@@ -134,5 +181,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         importlib.import_module(PASS_THROUGH[argv[0]]).main(argv[1:])
         return 0
+    if argv and argv[0] == "sweep" and "--" in argv:
+        cut = argv.index("--")
+        args = build_parser().parse_args(argv[:cut])
+        return args.handler(args, argv[cut + 1 :])
     args = build_parser().parse_args(argv)
+    if args.handler is _sweep:
+        return _sweep(args, [])
     return args.handler(args)

@@ -205,3 +205,54 @@ def test_train_with_vec_env_ray(tmp_path):
     )
     assert (tmp_path / "ppo_lstm" / "CassieWalk-v0_1" / "CassieWalk-v0.zip").is_file()
     assert ray.is_initialized()  # it used the running instance and left it running
+
+
+@needs_model
+def test_sweep_runs_each_gait_and_seed_once_and_resumes(tmp_path, capsys):
+    from sb3_gaits.cli import main as cli_main
+
+    args = [
+        "sweep",
+        "--gaits",
+        "walk",
+        "hop",
+        "--seeds",
+        "0",
+        "-o",
+        str(tmp_path),
+        "-n",
+        "128",
+        "--speeds",
+        "0.5",
+        "--episodes",
+        "1",
+        "--steps",
+        "30",
+        "--cpus-per-run",
+        "1",
+        "--",
+        "--hyperparams",
+        "n_steps:64",
+        "trajectories_per_batch:4",
+        "policy_kwargs:dict(lstm_hidden_size=16)",
+    ]
+    assert cli_main(args) == 0
+    for gait in ("walk", "hop"):
+        run = tmp_path / "runs" / f"{gait}_seed0"
+        assert (run / "DONE").is_file() and (run / "eval.json").is_file()
+        assert list(run.glob("ppo_lstm/Cassie*-v0_1/Cassie*-v0.zip"))
+    import json
+
+    rows = json.loads((tmp_path / "summary.json").read_text())
+    assert sorted(r["gait"] for r in rows) == ["hop", "walk"]
+    capsys.readouterr()
+    assert cli_main(args) == 0  # again: nothing left to train
+    out = capsys.readouterr().out
+    assert "skipping walk seed 0" in out and "skipping hop seed 0" in out
+
+
+def test_sweep_unknown_gait(tmp_path, capsys):
+    from sb3_gaits.cli import main as cli_main
+
+    assert cli_main(["sweep", "--gaits", "moonwalk", "-o", str(tmp_path), "-n", "10"]) == 2
+    assert "valid gaits" in capsys.readouterr().err

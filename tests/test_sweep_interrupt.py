@@ -1,0 +1,69 @@
+"""Interrupting a sweep leaves no Ray or worker processes behind (its own local Ray)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+pytest.importorskip("ray")
+psutil = pytest.importorskip("psutil")
+
+pytestmark = pytest.mark.skipif(
+    not os.environ.get("MENAGERIE_ROOT"), reason="no offline Cassie model (MENAGERIE_ROOT)"
+)
+
+
+def descendants_and_ray(root_pid):
+    procs = set()
+    for p in psutil.process_iter(["pid", "cmdline"]):
+        cmd = " ".join(p.info["cmdline"] or [])
+        if "raylet" in cmd or "gcs_server" in cmd or "ray::" in cmd or "default_worker" in cmd:
+            procs.add(p.info["pid"])
+    try:
+        procs |= {c.pid for c in psutil.Process(root_pid).children(recursive=True)}
+    except psutil.NoSuchProcess:
+        pass
+    return procs
+
+
+def test_interrupted_sweep_leaves_no_processes(tmp_path):
+    before = descendants_and_ray(os.getpid())
+    cmd = [
+        sys.executable,
+        "-m",
+        "sb3_gaits",
+        "sweep",
+        "--gaits",
+        "walk",
+        "--seeds",
+        "0",
+        "1",
+        "-o",
+        str(tmp_path),
+        "-n",
+        "100000",
+        "--cpus-per-run",
+        "1",
+        "--",
+        "--hyperparams",
+        "n_steps:64",
+        "trajectories_per_batch:4",
+        "policy_kwargs:dict(lstm_hidden_size=16)",
+    ]
+    sweep = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.time() + 180
+    while time.time() < deadline and not list(tmp_path.glob("runs/*/ppo_lstm")):
+        time.sleep(1)  # wait until the runs are training
+    assert list(tmp_path.glob("runs/*/ppo_lstm")), sweep.stdout.read().decode()[-3000:]
+    time.sleep(3)
+    sweep.send_signal(signal.SIGINT)
+    output = sweep.communicate(timeout=120)[0].decode()
+    assert sweep.returncode == 130, output[-3000:]
+    time.sleep(5)
+    left = descendants_and_ray(os.getpid()) - before
+    alive = [p for p in left if psutil.pid_exists(p)]
+    assert not alive, [psutil.Process(p).cmdline() for p in alive if psutil.pid_exists(p)]
+    assert not list(tmp_path.glob("runs/*/DONE"))
