@@ -13,3 +13,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 _SHARED_MENAGERIE = Path(__file__).resolve().parents[1].parent / "shared" / "menagerie"
 if "MENAGERIE_ROOT" not in os.environ and (_SHARED_MENAGERIE / "agility_cassie").is_dir():
     os.environ["MENAGERIE_ROOT"] = str(_SHARED_MENAGERIE)
+
+
+#: rl-zoo overrides for training runs that take seconds (tests only).
+TINY_TRAINING = [
+    "--hyperparams",
+    "n_steps:64",
+    "trajectories_per_batch:4",
+    "policy_kwargs:dict(lstm_hidden_size=16)",
+]

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import TINY_TRAINING
 
 from sb3_gaits.cli import main as cli_main
 from sb3_gaits.fidelity import circular_mean, touchdown_phases
@@ -15,12 +16,6 @@ from sb3_gaits.fidelity import circular_mean, touchdown_phases
 pytestmark = pytest.mark.skipif(
     not os.environ.get("MENAGERIE_ROOT"), reason="no offline Cassie model (MENAGERIE_ROOT)"
 )
-TINY = [
-    "--hyperparams",
-    "n_steps:64",
-    "trajectories_per_batch:4",
-    "policy_kwargs:dict(lstm_hidden_size=16)",
-]
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +36,7 @@ def trained(tmp_path_factory):
             "128",
             "-tb",
             str(folder / "tb"),
-            *TINY,
+            *TINY_TRAINING,
         ]
     )
     run = folder / "ppo_lstm" / "CassieWalk-v0_1"
@@ -85,7 +80,7 @@ def test_resume_continues_the_sample_count(trained, tmp_path):
             "128",
             "-i",
             str(run / "rl_model_128_steps.zip"),
-            *TINY,
+            *TINY_TRAINING,
         ]
     )
     resumed = tmp_path / "ppo_lstm" / "CassieWalk-v0_1"
@@ -113,7 +108,7 @@ def test_resume_from_a_corrupt_checkpoint_says_so(trained, tmp_path):
                 str(tmp_path / "logs"),
                 "-i",
                 str(corrupt),
-                *TINY,
+                *TINY_TRAINING,
             ]
         )
 
@@ -132,7 +127,7 @@ def test_train_with_gait_kwargs_and_subproc(tmp_path):
             str(tmp_path),
             "--vec-env",
             "subproc",
-            *TINY,
+            *TINY_TRAINING,
         ]
     )
     assert (tmp_path / "ppo_lstm" / "CassieGait-v0_1" / "CassieGait-v0.zip").is_file()
@@ -285,7 +280,7 @@ def test_snapshot_is_resumable(trained, tmp_path):
             str(tmp_path / "logs"),
             "-i",
             str(dest / "rl_model_256_steps.zip"),
-            *TINY,
+            *TINY_TRAINING,
         ]
     )
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO

@@ -369,7 +369,6 @@ def test_env_reward_equals_the_reward_library(env_id):
         q_hop_symmetry,
         q_standing_cost,
         single_gait_reward,
-        step_measurements,
     )
 
     env = gym.make(env_id)
@@ -381,20 +380,9 @@ def test_env_reward_equals_the_reward_library(env_id):
         if terminated or truncated:
             break
         w = float(omega(gait.swing_ratio))
-        q = step_measurements(
-            info["foot_force"],
-            info["foot_velocity"],
-            info["command"],
-            info["pelvis_velocity"],
-            info["pelvis_orientation"],
-            info["target_orientation"],
-            info["action"],
-            info["previous_action"],
-            info["motor_torque"],
-            info["pelvis_angular_velocity"],
-            info["pelvis_acceleration"],
-            w,
-        )
+        # The measurements themselves are checked against the per-term kernels in
+        # test_terms; here the composition is: the env's reward against the library's.
+        q = env.get_wrapper_attr("measurements")(info)
         coef = gait.exact_expected_coefficients(info["phi"])
         if env_id == "CassieGait-v0":
             expected = single_gait_reward(coef, Measurements.from_array(q))

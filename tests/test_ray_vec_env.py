@@ -7,6 +7,7 @@ import cloudpickle
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import TINY_TRAINING
 
 ray = pytest.importorskip("ray")
 
@@ -197,10 +198,7 @@ def test_train_with_vec_env_ray(tmp_path):
             "2",
             "--eval-freq",
             "-1",
-            "--hyperparams",
-            "n_steps:64",
-            "trajectories_per_batch:4",
-            "policy_kwargs:dict(lstm_hidden_size=16)",
+            *TINY_TRAINING,
         ]
     )
     assert (tmp_path / "ppo_lstm" / "CassieWalk-v0_1" / "CassieWalk-v0.zip").is_file()
@@ -231,10 +229,7 @@ def test_sweep_runs_each_gait_and_seed_once_and_resumes(tmp_path, capsys):
         "--cpus-per-run",
         "1",
         "--",
-        "--hyperparams",
-        "n_steps:64",
-        "trajectories_per_batch:4",
-        "policy_kwargs:dict(lstm_hidden_size=16)",
+        *TINY_TRAINING,
     ]
     assert cli_main(args) == 0
     for gait in ("walk", "hop"):

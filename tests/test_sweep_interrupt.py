@@ -7,6 +7,7 @@ import sys
 import time
 
 import pytest
+from conftest import TINY_TRAINING
 
 pytest.importorskip("ray")
 psutil = pytest.importorskip("psutil")
@@ -48,10 +49,7 @@ def test_interrupted_sweep_leaves_no_processes(tmp_path):
         "--cpus-per-run",
         "1",
         "--",
-        "--hyperparams",
-        "n_steps:64",
-        "trajectories_per_batch:4",
-        "policy_kwargs:dict(lstm_hidden_size=16)",
+        *TINY_TRAINING,
     ]
     sweep = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     deadline = time.time() + 180
