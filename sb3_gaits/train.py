@@ -22,6 +22,7 @@ from sb3_gaits.zoo import (
     CONF_FILE,
     expand_gait_option,
     extract_ray_options,
+    has_flag,
     run_zoo,
     use_ray_vec_env,
     with_defaults,
@@ -31,6 +32,12 @@ from sb3_gaits.zoo import (
 def main(argv: Sequence[str] | None = None) -> None:
     argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
     argv, envs_per_actor = extract_ray_options(argv)
+    if not CONF_FILE.is_file() and not has_flag(argv, "-conf", "--conf-file"):
+        # zoo_configs/ sits beside the package in a source checkout (pip install -e .).
+        raise SystemExit(
+            f"sb3_gaits.train: the default conf file {CONF_FILE} is missing (install sb3-gaits "
+            "from a source checkout with pip install -e ., or pass --conf-file)"
+        )
     use_ray_vec_env(envs_per_actor)
     argv = with_defaults(
         argv,
