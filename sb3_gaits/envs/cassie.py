@@ -216,10 +216,11 @@ class CassieEnv(gym.Env):
         self._passive_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in PASSIVE_JOINTS])
         self._passive_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in PASSIVE_JOINTS])
         self._foot_body = np.array([m.body(n).id for n in FOOT_BODIES])
-        self._foot_index = np.array([[0], [1]])
-        self._geom_foot = np.full(m.ngeom, -1)
+        geom_foot = np.full(m.ngeom, -1)
         for foot, body in enumerate(self._foot_body):
-            self._geom_foot[m.geom_bodyid == body] = foot
+            geom_foot[m.geom_bodyid == body] = foot
+        self._geom_foot_list = geom_foot.tolist()  # foot index of each geom, or -1
+        self._wrench = np.zeros(6)
         self._pelvis = m.body("cassie-pelvis").id
         self._floor = m.geom("floor").id
         self._home_qpos = m.key_qpos[m.key("home").id].copy()
@@ -381,22 +382,27 @@ class CassieEnv(gym.Env):
     def foot_forces(self) -> NDArray[np.float64]:
         """Summed contact force on each foot (N, world frame), shape (2, 3)."""
         m, d = self.model, self.data
+        forces = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
         if d.ncon == 0:
-            return np.zeros((2, 3))
-        feet = self._geom_foot[d.contact.geom]  # (ncon, 2): foot index of each geom, or -1
-        touching = np.flatnonzero((feet >= 0).any(axis=1))
-        if touching.size == 0:
-            return np.zeros((2, 3))
-        local = np.empty((touching.size, 6))
-        for k, i in enumerate(touching.tolist()):
-            mujoco.mj_contactForce(m, d, i, local[k])
-        # Contact frame rows are the normal and two tangents: world = frame^T f. The force acts
-        # on geom2 and, opposite, on geom1; `sign` adds each contact to the foot it touches.
-        frames = d.contact.frame[touching].reshape(-1, 3, 3)
-        world = np.einsum("ki,kij->kj", local[:, :3], frames)
-        feet = feet[touching]
-        sign = (feet[:, 1] == self._foot_index).astype(float) - (feet[:, 0] == self._foot_index)
-        return sign @ world
+            return np.array(forces)
+        # Plain Python over the few contacts: right after 50 physics steps every numpy call
+        # runs with cold caches, and this loop makes fewer of them than a vectorized pass.
+        geom_foot, wrench, frames = self._geom_foot_list, self._wrench, d.contact.frame
+        for i, (geom1, geom2) in enumerate(d.contact.geom.tolist()):
+            foot1, foot2 = geom_foot[geom1], geom_foot[geom2]
+            if foot1 < 0 and foot2 < 0:
+                continue
+            mujoco.mj_contactForce(m, d, i, wrench)
+            fn, ft1, ft2 = wrench[0], wrench[1], wrench[2]
+            # Contact frame rows: normal, two tangents; world force = frame^T f, on geom2.
+            r = frames[i].tolist()
+            world = [fn * r[k] + ft1 * r[k + 3] + ft2 * r[k + 6] for k in range(3)]
+            for foot, sign in ((foot2, 1.0), (foot1, -1.0)):
+                if foot >= 0:
+                    total = forces[foot]
+                    for k in range(3):
+                        total[k] += sign * world[k]
+        return np.array(forces)
 
     def foot_velocities(self) -> NDArray[np.float64]:
         """Linear velocity of each foot body (m/s, world frame), shape (2, 3)."""
