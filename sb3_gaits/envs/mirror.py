@@ -28,10 +28,6 @@ class SignedPermutation:
             raise ValueError("perm must be a permutation of 0..n-1")
 
     @classmethod
-    def identity(cls, n: int) -> SignedPermutation:
-        return cls(np.arange(n), np.ones(n))
-
-    @classmethod
     def concatenate(cls, parts: Sequence[SignedPermutation]) -> SignedPermutation:
         """Block-diagonal composition: each part acts on its own consecutive block."""
         perms, signs, offset = [], [], 0

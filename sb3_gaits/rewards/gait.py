@@ -258,10 +258,6 @@ class GaitSpec:
             f"{self.name}_mirrored",
         )
 
-    def with_offsets(self, theta_left: float, theta_right: float) -> GaitSpec:
-        """The same phases with other cycle offsets."""
-        return GaitSpec(self.phases, theta_left, theta_right, self.kappa, self.period, self.name)
-
 
 def symmetric_gait(
     phases: Sequence[Phase],
