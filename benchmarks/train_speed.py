@@ -5,7 +5,9 @@ Run: ``MENAGERIE_ROOT=../shared/menagerie python benchmarks/train_speed.py``
 
 - End to end: ``MirrorRecurrentPPO`` (paper architecture, mirror loss on) learning on 2
   ``CassieWalk-v0`` envs in subprocesses, samples per wall-clock second over whole
-  rollout+update iterations, against the same 2 subprocess envs stepped with random actions.
+  rollout+update iterations, against the same 2 subprocess envs stepped with random actions;
+  once with ``SubprocVecEnv`` (the actor steps in the main process) and once with
+  ``ActorWorkerVecEnv`` (each worker steps a copy of the actor beside its env).
 - Update: one rollout of the same envs, then ``train()`` of our algorithm (whole-trajectory
   minibatches of 32, with and without the mirror loss) and of stock sb3-contrib RecurrentPPO
   with the same LSTM sizes and the same samples per minibatch (9,600 time steps = 32 x 300),
@@ -29,14 +31,15 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
 
 import sb3_gaits  # noqa: F401
+from sb3_gaits.actor_workers import ActorWorkerVecEnv
 from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
 ENV_KWARGS = {"min_pelvis_height": -10.0, "max_tilt": 10.0}
 
 
-def make_envs(n_envs: int = 2):
+def make_envs(n_envs: int = 2, vec_env_cls=SubprocVecEnv):
     venv = make_vec_env(
-        "CassieWalk-v0", n_envs=n_envs, seed=0, vec_env_cls=SubprocVecEnv, env_kwargs=ENV_KWARGS
+        "CassieWalk-v0", n_envs=n_envs, seed=0, vec_env_cls=vec_env_cls, env_kwargs=ENV_KWARGS
     )
     return VecNormalize(venv, norm_reward=False)
 
@@ -54,8 +57,8 @@ def env_only_rate(n_samples: int) -> float:
     return steps * venv.num_envs / elapsed
 
 
-def end_to_end_rate(n_steps: int, iterations: int) -> float:
-    venv = make_envs()
+def end_to_end_rate(n_steps: int, iterations: int, vec_env_cls=SubprocVecEnv) -> float:
+    venv = make_envs(vec_env_cls=vec_env_cls)
     model = MirrorRecurrentPPO("PDGainLstmPolicy", venv, n_steps=n_steps, seed=0)
     model.learn(n_steps * venv.num_envs)  # warm-up iteration (allocations, first compile)
     start = time.perf_counter()
@@ -125,10 +128,13 @@ def main():
     if not args.update_only:
         env_rate = env_only_rate(args.n_steps * 2)
         train_rate = end_to_end_rate(args.n_steps, args.iterations)
+        workers_rate = end_to_end_rate(args.n_steps, args.iterations, ActorWorkerVecEnv)
         print(f"env-only stepping: {env_rate:7.1f} samples/s")
-        print(
-            f"training end to end: {train_rate:7.1f} samples/s  (ratio {train_rate / env_rate:.3f})"
-        )
+        for name, rate in (("SubprocVecEnv", train_rate), ("ActorWorkerVecEnv", workers_rate)):
+            print(
+                f"training end to end, {name:17s}: {rate:7.1f} samples/s  "
+                f"(ratio to env-only {rate / env_rate:.3f})"
+            )
     times, starts = update_times(args.n_steps)
     stock = times["stock RecurrentPPO"]
     print(f"update on one rollout ({args.n_steps * 2} samples, {starts} episode starts, 4 epochs):")

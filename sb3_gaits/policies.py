@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any
 
@@ -14,6 +15,42 @@ from torch import nn
 
 #: The paper's exploration noise: a fixed standard deviation of e^-1.
 FIXED_LOG_STD = -1.0
+
+
+def lstm_cell_step(
+    lstm: nn.LSTM, layer_input: th.Tensor, state: tuple[th.Tensor, th.Tensor]
+) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
+    """One time step of a (batch, input) through every layer of ``lstm`` with the LSTM cell
+    kernel: the top layer's output and the next (h, c), each (layers, batch, hidden).
+
+    Equal to ``lstm`` on a length-1 sequence, at about half the cost per call.
+    """
+    hs, cs = [], []
+    for k in range(lstm.num_layers):
+        h, c = th.lstm_cell(
+            layer_input,
+            (state[0][k], state[1][k]),
+            getattr(lstm, f"weight_ih_l{k}"),
+            getattr(lstm, f"weight_hh_l{k}"),
+            getattr(lstm, f"bias_ih_l{k}"),
+            getattr(lstm, f"bias_hh_l{k}"),
+        )
+        hs.append(h)
+        cs.append(c)
+        layer_input = h
+    return layer_input, (th.stack(hs), th.stack(cs))
+
+
+def sample_gaussian(
+    mean: th.Tensor, log_std: th.Tensor, generator: th.Generator | None = None
+) -> tuple[th.Tensor, th.Tensor]:
+    """Actions drawn around ``mean`` with a diagonal std ``exp(log_std)``, and their
+    log-probabilities (summed over the action dimensions)."""
+    std = th.exp(log_std)
+    noise = th.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
+    actions = mean + std * noise
+    log_prob = -(0.5 * noise**2 + log_std + 0.5 * math.log(2 * math.pi)).sum(dim=-1)
+    return actions, log_prob
 
 
 class PDGainLstmPolicy(RecurrentActorCriticPolicy):
@@ -191,25 +228,44 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
         :param obs: (n_envs, obs_dim).
         :param lstm_state: actor (h, c), each (layers, n_envs, hidden).
         """
-        layer_input = self.extract_features(obs)
-        lstm = self.lstm_actor
-        hs, cs = [], []
-        for k in range(lstm.num_layers):
-            h, c = th.lstm_cell(
-                layer_input,
-                (lstm_state[0][k], lstm_state[1][k]),
-                getattr(lstm, f"weight_ih_l{k}"),
-                getattr(lstm, f"weight_hh_l{k}"),
-                getattr(lstm, f"bias_ih_l{k}"),
-                getattr(lstm, f"bias_hh_l{k}"),
-            )
-            hs.append(h)
-            cs.append(c)
-            layer_input = h
-        mean = self.action_net(self.mlp_extractor.forward_actor(layer_input))
-        return mean, (th.stack(hs), th.stack(cs))
+        output, state = lstm_cell_step(self.lstm_actor, self.extract_features(obs), lstm_state)
+        return self.action_net(self.mlp_extractor.forward_actor(output)), state
+
+    def actor_copy(self) -> LstmActor:
+        """A detached copy of the actor alone (no critic, no optimizer), small enough to send
+        to the processes that step it during rollouts (:mod:`sb3_gaits.actor_workers`)."""
+        return LstmActor(self)
 
     @property
     def action_std(self) -> float:
         """The (fixed) standard deviation of the action noise."""
         return math.exp(float(self.log_std.detach().mean()))
+
+
+class LstmActor(nn.Module):
+    """The actor half of a :class:`PDGainLstmPolicy`, copied: features, LSTM, head and the
+    fixed log std. Rollout workers step it next to their env.
+
+    :param policy: the policy whose actor is copied (its weights at this moment).
+    """
+
+    def __init__(self, policy: PDGainLstmPolicy):
+        super().__init__()
+        self.features_extractor = copy.deepcopy(policy.pi_features_extractor)
+        self.lstm = copy.deepcopy(policy.lstm_actor)
+        self.policy_net = copy.deepcopy(policy.mlp_extractor.policy_net)
+        self.action_net = copy.deepcopy(policy.action_net)
+        self.register_buffer("log_std", policy.log_std.detach().clone())
+        self.requires_grad_(False)
+
+    def initial_state(self, batch: int) -> tuple[th.Tensor, th.Tensor]:
+        """A zero (h, c) for ``batch`` envs."""
+        zero = th.zeros(self.lstm.num_layers, batch, self.lstm.hidden_size)
+        return zero, zero.clone()
+
+    def step(
+        self, obs: th.Tensor, lstm_state: tuple[th.Tensor, th.Tensor]
+    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
+        """Mean actions (batch, act_dim) and the next state (as ``PDGainLstmPolicy.actor_step``)."""
+        output, state = lstm_cell_step(self.lstm, self.features_extractor(obs), lstm_state)
+        return self.action_net(self.policy_net(output)), state

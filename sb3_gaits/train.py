@@ -1,7 +1,9 @@
 """``python -m sb3_gaits.train`` (also ``sb3-gaits train``): rl-zoo3's train for sb3-gaits.
 
 All of rl-zoo3's flags work (``-n``, ``--env-kwargs``, ``--vec-env subproc``, ``-tb``, ``-i``,
-``--seed``, ``-f``, ``--save-freq``, ...), plus ``--vec-env ray`` (environments in Ray actors,
+``--seed``, ``-f``, ``--save-freq``, ...), plus ``--vec-env actor-workers`` (subprocess envs
+that also step the actor during rollouts, :class:`sb3_gaits.actor_workers.ActorWorkerVecEnv`:
+the fastest choice on one machine) and ``--vec-env ray`` (environments in Ray actors,
 :class:`sb3_gaits.ray_vec_env.RayVecEnv`; ``--envs-per-actor N`` of them per actor; a cluster
 is joined through ``RAY_ADDRESS``). Defaults filled in when not given: ``--algo ppo_lstm``
 (our :class:`MirrorRecurrentPPO`), ``--conf-file zoo_configs/ppo_lstm.yml``, ``--gym-packages
@@ -21,24 +23,24 @@ from sb3_gaits.zoo import (
     ALGO,
     CONF_FILE,
     expand_gait_option,
-    extract_ray_options,
+    extract_vec_env_options,
     has_flag,
     run_zoo,
-    use_ray_vec_env,
+    use_vec_env,
     with_defaults,
 )
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
-    argv, envs_per_actor = extract_ray_options(argv)
+    argv, vec_env, envs_per_actor = extract_vec_env_options(argv)
     if not CONF_FILE.is_file() and not has_flag(argv, "-conf", "--conf-file"):
         # zoo_configs/ sits beside the package in a source checkout (pip install -e .).
         raise SystemExit(
             f"sb3_gaits.train: the default conf file {CONF_FILE} is missing (install sb3-gaits "
             "from a source checkout with pip install -e ., or pass --conf-file)"
         )
-    use_ray_vec_env(envs_per_actor)
+    use_vec_env(vec_env, envs_per_actor)
     argv = with_defaults(
         argv,
         [

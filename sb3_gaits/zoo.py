@@ -39,8 +39,8 @@ def _experiment_manager_class():
 
         def __init__(self, *args, **kwargs):
             super().__init__(*args, **kwargs)
-            if self.default_vec_env_cls is not None:  # RayVecEnv, see use_ray_vec_env
-                self.vec_env_kwargs = {"envs_per_actor": self.ray_envs_per_actor}
+            if self.default_vec_env_cls is not None:  # see use_vec_env
+                self.vec_env_kwargs = dict(self.extra_vec_env_kwargs)
 
         def create_callbacks(self) -> None:
             super().create_callbacks()
@@ -74,10 +74,18 @@ def _experiment_manager_class():
     return GaitExperimentManager
 
 
-def extract_ray_options(argv: Sequence[str]) -> tuple[list[str], int | None]:
-    """Take ``--vec-env ray`` and ``--envs-per-actor N`` out of ``argv`` (rl-zoo3 knows
-    neither); return the rest and N (None when Ray is not asked for)."""
-    argv, rest, use_ray, per_actor = list(argv), [], False, 1
+#: ``--vec-env`` values rl-zoo3 does not know, and the VecEnv each one builds.
+EXTRA_VEC_ENVS = {
+    "ray": "sb3_gaits.ray_vec_env.RayVecEnv",
+    "actor-workers": "sb3_gaits.actor_workers.ActorWorkerVecEnv",
+}
+
+
+def extract_vec_env_options(argv: Sequence[str]) -> tuple[list[str], str | None, int]:
+    """Take ``--vec-env ray|actor-workers`` and ``--envs-per-actor N`` out of ``argv``
+    (rl-zoo3 knows neither); return the rest, the VecEnv asked for (None: rl-zoo's own
+    ``dummy``/``subproc``, left in the rest) and N (Ray only)."""
+    argv, rest, vec_env, per_actor = list(argv), [], None, 1
     i = 0
     while i < len(argv):
         word = argv[i]
@@ -92,27 +100,32 @@ def extract_ray_options(argv: Sequence[str]) -> tuple[list[str], int | None]:
             continue
         if key == "--envs-per-actor":
             per_actor = int(value)
-        elif value == "ray":
-            use_ray = True
+        elif value in EXTRA_VEC_ENVS:
+            vec_env = value
         else:
             rest += [key, value]
-    return rest, (per_actor if use_ray else None)
+    return rest, vec_env, per_actor
 
 
-def use_ray_vec_env(envs_per_actor: int | None) -> None:
-    """Make rl-zoo's experiments in this process build their envs as a ``RayVecEnv`` with
-    ``envs_per_actor`` envs per actor, or (None) as rl-zoo's ``--vec-env`` says."""
+def use_vec_env(vec_env: str | None, envs_per_actor: int = 1) -> None:
+    """Make rl-zoo's experiments in this process build their envs as ``vec_env`` (a key of
+    :data:`EXTRA_VEC_ENVS`; Ray with ``envs_per_actor`` envs per actor), or (None) as
+    rl-zoo's ``--vec-env`` says."""
+    import importlib
+
     import rl_zoo3.exp_manager
 
     install_algorithm()
     manager = rl_zoo3.exp_manager.ExperimentManager
-    if envs_per_actor is None:
+    if vec_env is None:
         manager.default_vec_env_cls = None
+        manager.extra_vec_env_kwargs = {}
         return
-    from sb3_gaits.ray_vec_env import RayVecEnv
-
-    manager.default_vec_env_cls = RayVecEnv
-    manager.ray_envs_per_actor = envs_per_actor
+    if vec_env not in EXTRA_VEC_ENVS:
+        raise ValueError(f"unknown --vec-env {vec_env!r}; choose from {sorted(EXTRA_VEC_ENVS)}")
+    module, name = EXTRA_VEC_ENVS[vec_env].rsplit(".", 1)
+    manager.default_vec_env_cls = getattr(importlib.import_module(module), name)
+    manager.extra_vec_env_kwargs = {"envs_per_actor": envs_per_actor} if vec_env == "ray" else {}
 
 
 def install_algorithm() -> None:

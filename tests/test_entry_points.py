@@ -113,7 +113,8 @@ def test_resume_from_a_corrupt_checkpoint_says_so(trained, tmp_path):
         )
 
 
-def test_train_with_gait_kwargs_and_subproc(tmp_path):
+@pytest.mark.parametrize("vec_env", ["subproc", "actor-workers"])
+def test_train_with_gait_kwargs_and_subprocesses(tmp_path, vec_env):
     cli_main(
         [
             "train",
@@ -126,11 +127,15 @@ def test_train_with_gait_kwargs_and_subproc(tmp_path):
             "-f",
             str(tmp_path),
             "--vec-env",
-            "subproc",
+            vec_env,
             *TINY_TRAINING,
         ]
     )
-    assert (tmp_path / "ppo_lstm" / "CassieGait-v0_1" / "CassieGait-v0.zip").is_file()
+    run = tmp_path / "ppo_lstm" / "CassieGait-v0_1"
+    assert (run / "CassieGait-v0.zip").is_file()
+    # The workers' Monitor files recorded the finished training episodes.
+    episodes = [line for f in run.glob("*.monitor.csv") for line in f.read_text().splitlines()[2:]]
+    assert episodes
 
 
 def test_enjoy_and_stock_enjoy_load_the_agent(trained):

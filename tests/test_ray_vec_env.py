@@ -165,17 +165,17 @@ def test_failing_constructor_names_the_env():
         RayVecEnv([Exploding, broken], envs_per_actor=1)
 
 
-def test_extract_ray_options():
-    from sb3_gaits.zoo import extract_ray_options
+def test_extract_vec_env_options():
+    from sb3_gaits.zoo import extract_vec_env_options
 
-    assert extract_ray_options(["--env", "X", "--vec-env", "ray", "--envs-per-actor", "3"]) == (
-        ["--env", "X"],
-        3,
-    )
-    assert extract_ray_options(["--vec-env=ray"]) == ([], 1)
-    assert extract_ray_options(["--vec-env", "subproc", "-n", "5"]) == (
+    argv = ["--env", "X", "--vec-env", "ray", "--envs-per-actor", "3"]
+    assert extract_vec_env_options(argv) == (["--env", "X"], "ray", 3)
+    assert extract_vec_env_options(["--vec-env=ray"]) == ([], "ray", 1)
+    assert extract_vec_env_options(["--vec-env", "actor-workers"]) == ([], "actor-workers", 1)
+    assert extract_vec_env_options(["--vec-env", "subproc", "-n", "5"]) == (
         ["--vec-env", "subproc", "-n", "5"],
         None,
+        1,
     )
 
 

@@ -18,7 +18,8 @@ from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
 
-from sb3_gaits.policies import PDGainLstmPolicy
+from sb3_gaits.actor_workers import ActorWorkerVecEnv, ObservationNormalizer
+from sb3_gaits.policies import PDGainLstmPolicy, sample_gaussian
 
 
 @dataclass(frozen=True)
@@ -248,6 +249,11 @@ class MirrorRecurrentPPO(RecurrentPPO):
         """
         if not isinstance(self.policy, PDGainLstmPolicy):
             return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+        workers, vec_normalize = self._actor_workers(env)
+        if workers is not None:
+            return self._collect_in_workers(
+                workers, vec_normalize, callback, rollout_buffer, n_rollout_steps
+            )
         # A step's math is a few small matrix products: waking torch's intra-op threads costs
         # more than it saves (measured: 125 against 600 us per LSTM cell call on 2 cores), and
         # the env workers need the cores. The update uses all threads again.
@@ -263,10 +269,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
         policy.set_training_mode(False)
         buffer.reset()
         callback.on_rollout_start()
-        std = th.exp(policy.log_std).detach()
-        log_norm = (policy.log_std + 0.5 * np.log(2 * np.pi)).sum().detach()
         actor_state = self._last_lstm_states.pi
-        critic_state = self._last_lstm_states.vf
         low, high = self.action_space.low, self.action_space.high
         truncations: list[tuple[int, int, np.ndarray]] = []
 
@@ -281,8 +284,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
                 mean, actor_state = policy.actor_step(
                     obs, (actor_state[0] * keep, actor_state[1] * keep)
                 )
-                actions = mean + std * th.randn_like(mean)
-                log_prob = -(0.5 * ((actions - mean) / std) ** 2).sum(dim=-1) - log_norm
+                actions, log_prob = sample_gaussian(mean, policy.log_std)
             actions = actions.cpu().numpy()
             new_obs, rewards, dones, infos = env.step(np.clip(actions, low, high))
             self.num_timesteps += env.num_envs
@@ -299,16 +301,125 @@ class MirrorRecurrentPPO(RecurrentPPO):
             buffer.episode_starts[step] = starts
             buffer.log_probs[step] = log_prob.cpu().numpy()
             self._last_obs, self._last_episode_starts = new_obs, dones
-        buffer.pos, buffer.full = n_rollout_steps, True
+        self._finish_rollout(buffer, actor_state, truncations, callback)
+        return True
 
+    def _finish_rollout(self, buffer, actor_state, truncations, callback) -> None:
+        """Value the collected rollout with the critic, compute GAE, and carry the LSTM states
+        into the next rollout."""
+        buffer.pos, buffer.full = buffer.buffer_size, True
         with th.no_grad():
-            last_values, critic_state = self._evaluate_critic(buffer, critic_state, truncations)
+            last_values, critic_state = self._evaluate_critic(
+                buffer, self._last_lstm_states.vf, truncations
+            )
         buffer.compute_returns_and_advantage(
             last_values=last_values, dones=self._last_episode_starts
         )
         self._last_lstm_states = RNNStates(actor_state, critic_state)
         callback.update_locals(locals())
         callback.on_rollout_end()
+
+    @staticmethod
+    def _actor_workers(env: VecEnv) -> tuple[ActorWorkerVecEnv | None, VecNormalize | None]:
+        """The ``ActorWorkerVecEnv`` under ``env`` (directly or inside one ``VecNormalize``),
+        or None when the rollout must step the env from here."""
+        vec_normalize = env if isinstance(env, VecNormalize) else None
+        base = env.venv if vec_normalize is not None else env
+        if isinstance(base, ActorWorkerVecEnv):
+            return base, vec_normalize
+        return None, None
+
+    def _collect_in_workers(
+        self,
+        workers: ActorWorkerVecEnv,
+        vec_normalize: VecNormalize | None,
+        callback: BaseCallback,
+        buffer: RecurrentRolloutBuffer,
+        n_rollout_steps: int,
+    ) -> bool:
+        """Collect a rollout with the actor stepped inside the env workers
+        (:mod:`sb3_gaits.actor_workers`), then replay its steps to the callbacks.
+
+        Observation statistics stay fixed during the rollout and take in all of its
+        observations afterwards; reward normalization, if on, runs step by step here as
+        ``VecNormalize`` would.
+        """
+        self.policy.set_training_mode(False)
+        buffer.reset()
+        callback.on_rollout_start()
+        normalize = vec_normalize is not None and vec_normalize.norm_obs
+        normalizer = (
+            ObservationNormalizer.from_running_stats(
+                vec_normalize.obs_rms, vec_normalize.clip_obs, vec_normalize.epsilon
+            )
+            if normalize
+            else None
+        )
+        actor_state = tuple(x.cpu().numpy() for x in self._last_lstm_states.pi)
+        seeds = np.random.randint(0, 2**31 - 1, size=workers.num_envs)  # noqa: NPY002
+        segments = workers.collect_segments(
+            self.policy.actor_copy(),
+            normalizer,
+            n_rollout_steps,
+            actor_state,
+            self._last_episode_starts,
+            seeds,
+            self.max_trajectory_length,
+        )
+
+        n_envs = workers.num_envs
+        for i, segment in enumerate(segments):
+            buffer.observations[:, i] = segment.observations
+            buffer.actions[:, i] = segment.actions
+            buffer.log_probs[:, i] = segment.log_probs
+            buffer.episode_starts[:, i] = segment.episode_starts
+            buffer.hidden_states_pi[segment.state_steps, :, i] = segment.state_h
+            buffer.cell_states_pi[segment.state_steps, :, i] = segment.state_c
+        rewards = np.stack([s.rewards for s in segments], axis=1)
+        dones = np.stack([s.dones for s in segments], axis=1)
+        if vec_normalize is not None and vec_normalize.training and normalize:
+            raw = np.concatenate([s.raw_next_observations for s in segments])
+            vec_normalize.obs_rms.update(raw)
+        next_obs = np.stack([s.raw_next_observations for s in segments], axis=1)
+        if normalizer is not None:
+            next_obs = normalizer(next_obs)
+        truncations: list[tuple[int, int, np.ndarray]] = []
+        for step in range(n_rollout_steps):
+            infos = [segment.infos[step] for segment in segments]
+            step_dones = dones[step]
+            for i in np.flatnonzero(step_dones):
+                if normalizer is not None:  # as VecNormalize hands them to callbacks
+                    infos[i]["terminal_observation"] = normalizer(infos[i]["terminal_observation"])
+                if infos[i].get("TimeLimit.truncated", False):
+                    truncations.append((step, i, infos[i]["terminal_observation"]))
+            step_rewards = rewards[step]
+            if vec_normalize is not None:
+                if vec_normalize.training:
+                    vec_normalize._update_reward(step_rewards)
+                step_rewards = vec_normalize.normalize_reward(step_rewards)
+                vec_normalize.returns[dones[step]] = 0
+            buffer.rewards[step] = step_rewards
+            self.num_timesteps += n_envs
+            callback.update_locals(
+                {
+                    "infos": infos,
+                    "dones": step_dones,
+                    "rewards": step_rewards,
+                    "new_obs": next_obs[step],
+                }
+            )
+            if not callback.on_step():
+                return False
+            self._update_info_buffer(infos, step_dones)
+
+        final = np.stack([s.final_raw_observation for s in segments])
+        self._last_obs = normalizer(final) if normalizer is not None else final
+        self._last_episode_starts = dones[-1].copy()
+        actor_state = tuple(
+            th.as_tensor(np.stack([s.final_state[k] for s in segments], axis=1), device=self.device)
+            for k in (0, 1)
+        )
+        self._finish_rollout(buffer, actor_state, truncations, callback)
         return True
 
     def _critic_run(self, obs: th.Tensor, lengths: np.ndarray, state):

@@ -1,0 +1,223 @@
+"""``ActorWorkerVecEnv``: subprocess envs that also step a copy of the actor during rollouts.
+
+With ``SubprocVecEnv`` every time step is a round trip: the main process computes the
+actions, sends them, and waits for the slowest env before the next step. On a 2-core machine
+two Cassie envs stepped that way gave about 750 samples/s in total, where the same two envs
+stepped independently in two processes gave about 1,280 (both measured in one session): the
+lock step, the pipe and the main process's turn each step eat the rest.
+
+Here each worker process holds its env and, for the length of a rollout, a copy of the actor
+(:class:`sb3_gaits.policies.LstmActor`) and the observation-normalization statistics. The
+main process sends them once, each worker collects its whole share of the rollout on its own
+(normalize, actor step, sample, step the env, reset at episode ends), and sends back arrays.
+:class:`sb3_gaits.ppo_mirror.MirrorRecurrentPPO` uses this path whenever its env is an
+``ActorWorkerVecEnv``, possibly inside a ``VecNormalize``; everything else (``step``,
+``reset``, ``env_method``, evaluation, rendering) is the ``SubprocVecEnv`` it derives from.
+
+What differs from stepping through ``VecNormalize`` one step at a time: the normalization
+statistics stay fixed during a rollout and are updated afterwards with all of its
+observations; callbacks see the rollout's steps replayed after it was collected.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.vec_env import SubprocVecEnv
+
+from sb3_gaits.policies import LstmActor, sample_gaussian
+
+
+@dataclass(frozen=True)
+class ObservationNormalizer:
+    """Fixed observation normalization, as ``VecNormalize.normalize_obs`` applies it."""
+
+    mean: np.ndarray
+    var: np.ndarray
+    clip: float
+    epsilon: float
+
+    @classmethod
+    def from_running_stats(cls, rms: RunningMeanStd, clip: float, epsilon: float):
+        return cls(rms.mean.copy(), rms.var.copy(), float(clip), float(epsilon))
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        scaled = (obs - self.mean) / np.sqrt(self.var + self.epsilon)
+        return np.clip(scaled, -self.clip, self.clip).astype(np.float32)
+
+
+@dataclass
+class RolloutSegment:
+    """One worker's share of a rollout, in time order (``n`` steps).
+
+    ``observations`` are what the actor saw (normalized when a normalizer was given);
+    ``raw_next_observations`` the unnormalized observations after each step (the reset
+    observation after an episode end), for the normalization statistics. ``actions`` are the
+    unclipped samples, as SB3 stores them. ``state_steps`` are the steps where a training
+    trajectory may start, with the actor state before that step (before any episode-start
+    reset) in ``state_h``/``state_c`` (k, layers, hidden).
+    """
+
+    observations: np.ndarray
+    raw_next_observations: np.ndarray
+    actions: np.ndarray
+    log_probs: np.ndarray
+    rewards: np.ndarray
+    dones: np.ndarray
+    episode_starts: np.ndarray
+    infos: list[dict[str, Any]]
+    state_steps: np.ndarray
+    state_h: np.ndarray
+    state_c: np.ndarray
+    final_raw_observation: np.ndarray
+    final_state: tuple[np.ndarray, np.ndarray]
+
+
+class ActorRolloutWrapper(gym.Wrapper):
+    """Worker side: remembers the observation the env last returned, and collects rollout
+    segments with a given actor (:meth:`collect_segment`). Otherwise transparent."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self._obs: np.ndarray | None = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._obs = obs
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._obs = obs
+        return obs, reward, terminated, truncated, info
+
+    def collect_segment(
+        self,
+        actor: LstmActor,
+        normalizer: ObservationNormalizer | None,
+        n_steps: int,
+        state: tuple[np.ndarray, np.ndarray],
+        episode_start: bool,
+        seed: int,
+        max_trajectory_length: int,
+    ) -> RolloutSegment:
+        """Step the env ``n_steps`` times with ``actor``, continuing its current episode.
+
+        :param actor: the actor to act with (its weights stay fixed).
+        :param normalizer: observation normalization, or None.
+        :param n_steps: steps to collect.
+        :param state: the actor's (h, c) for this env, each (layers, hidden).
+        :param episode_start: whether the current observation starts an episode (the state is
+            then reset before the first step).
+        :param seed: seed of the action noise of this segment.
+        :param max_trajectory_length: the trainer's trajectory cut, to know which steps'
+            actor states it needs.
+        """
+        from sb3_gaits.ppo_mirror.ppo_mirror import split_trajectories
+
+        if self._obs is None:
+            raise RuntimeError("collect_segment before the env was reset")
+        # One intra-op thread: the per-step math is tiny and the other worker needs the core.
+        th.set_num_threads(1)
+        generator = th.Generator().manual_seed(int(seed))
+        low, high = self.action_space.low, self.action_space.high
+        h = th.as_tensor(state[0], dtype=th.float32)[:, None]
+        c = th.as_tensor(state[1], dtype=th.float32)[:, None]
+        obs_dim = int(np.prod(self.observation_space.shape))
+        observations = np.zeros((n_steps, obs_dim), dtype=np.float32)
+        raw_next = np.zeros((n_steps, obs_dim), dtype=np.float32)
+        actions = np.zeros((n_steps, *self.action_space.shape), dtype=np.float32)
+        log_probs, rewards = np.zeros(n_steps, np.float32), np.zeros(n_steps, np.float32)
+        dones, starts = np.zeros(n_steps, bool), np.zeros(n_steps, bool)
+        states_h, states_c = np.zeros((2, n_steps, *state[0].shape), dtype=np.float32)
+        infos: list[dict[str, Any]] = []
+        obs, start = self._obs, bool(episode_start)
+        for t in range(n_steps):
+            seen = normalizer(obs) if normalizer is not None else np.asarray(obs, np.float32)
+            states_h[t], states_c[t] = h[:, 0].numpy(), c[:, 0].numpy()
+            keep = 0.0 if start else 1.0
+            with th.no_grad():
+                mean, (h, c) = actor.step(th.as_tensor(seen)[None], (h * keep, c * keep))
+                action, log_prob = sample_gaussian(mean, actor.log_std, generator)
+            action = action[0].numpy()
+            obs, reward, terminated, truncated, info = self.step(np.clip(action, low, high))
+            done = terminated or truncated
+            # The VecEnv conventions SubprocVecEnv's workers follow.
+            info["TimeLimit.truncated"] = truncated and not terminated
+            if done:
+                info["terminal_observation"] = obs
+                obs, _ = self.reset()
+            observations[t], actions[t], log_probs[t] = seen, action, float(log_prob[0])
+            rewards[t], dones[t], starts[t] = reward, done, start
+            raw_next[t] = obs
+            infos.append(info)
+            start = done
+        # Only the states where a training trajectory can begin travel back.
+        index = split_trajectories(starts[:, None].astype(np.float32), max_trajectory_length)
+        return RolloutSegment(
+            observations=observations,
+            raw_next_observations=raw_next,
+            actions=actions,
+            log_probs=log_probs,
+            rewards=rewards,
+            dones=dones,
+            episode_starts=starts,
+            infos=infos,
+            state_steps=index.start,
+            state_h=states_h[index.start],
+            state_c=states_c[index.start],
+            final_raw_observation=np.asarray(obs, np.float32),
+            final_state=(h[:, 0].numpy(), c[:, 0].numpy()),
+        )
+
+
+def _wrapped(env_fn: Callable[[], gym.Env]) -> gym.Env:
+    return ActorRolloutWrapper(env_fn())
+
+
+class ActorWorkerVecEnv(SubprocVecEnv):
+    """``SubprocVecEnv`` whose workers can also collect whole rollout segments with a copy of
+    the actor (:meth:`collect_segments`), one segment per env, all in parallel.
+
+    :param env_fns: environment constructors, one per worker process.
+    :param start_method: multiprocessing start method (``SubprocVecEnv``'s default if None).
+    """
+
+    def __init__(self, env_fns: list[Callable[[], gym.Env]], start_method: str | None = None):
+        super().__init__([partial(_wrapped, fn) for fn in env_fns], start_method=start_method)
+
+    def collect_segments(
+        self,
+        actor: LstmActor,
+        normalizer: ObservationNormalizer | None,
+        n_steps: int,
+        states: tuple[np.ndarray, np.ndarray],
+        episode_starts: Sequence[bool],
+        seeds: Sequence[int],
+        max_trajectory_length: int,
+    ) -> list[RolloutSegment]:
+        """Every worker collects ``n_steps`` steps at once; one :class:`RolloutSegment` per env.
+
+        :param states: the actor's (h, c), each (layers, n_envs, hidden).
+        :param episode_starts: per env, whether its current observation starts an episode.
+        :param seeds: per env, the seed of its action noise.
+        """
+        for i, remote in enumerate(self.remotes):
+            args = (
+                actor,
+                normalizer,
+                n_steps,
+                (states[0][:, i], states[1][:, i]),
+                bool(episode_starts[i]),
+                int(seeds[i]),
+                max_trajectory_length,
+            )
+            remote.send(("env_method", ("collect_segment", args, {})))
+        return [remote.recv() for remote in self.remotes]
