@@ -416,3 +416,16 @@ def test_foot_forces_sum_each_contact_on_its_foot():
         np.testing.assert_allclose(base.foot_forces(), expected, atol=1e-9)
         touched += np.any(expected != 0)
     assert touched > 50
+
+
+def test_foot_velocities_are_the_feet_centers_of_mass():
+    env = gym.make("CassieGait-v0", min_pelvis_height=-1.0, max_tilt=10.0)
+    env.reset(seed=1)
+    base = env.unwrapped
+    rng, res = np.random.default_rng(1), np.zeros(6)
+    for _ in range(40):
+        env.step(rng.uniform(-0.5, 0.5, 30))
+        for foot, body in enumerate(base._foot_body):
+            mujoco.mj_objectVelocity(base.model, base.data, mujoco.mjtObj.mjOBJ_BODY, body, res, 0)
+            np.testing.assert_allclose(base.foot_velocities()[foot], res[3:], atol=1e-9)
+    assert np.abs(base.foot_velocities()).max() > 0.01  # the feet did move

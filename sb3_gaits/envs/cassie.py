@@ -14,7 +14,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from sb3_gaits.envs.cassie_model import load_cassie_model
+from sb3_gaits.envs.cassie_model import load_cassie_spec
 from sb3_gaits.envs.layout import ObservationLayout
 from sb3_gaits.envs.mirror import SignedPermutation
 from sb3_gaits.envs.randomization import DynamicsRandomizer
@@ -37,6 +37,8 @@ NEUTRAL_D_GAIN = np.tile([10.0, 10.0, 8.0, 9.6, 5.0], 2)
 TARGET_SCALE = np.tile([0.4, 0.4, 1.0, 1.0, 1.0], 2)
 #: Normalized action +-1 scales a gain by 1 +- GAIN_SCALE: gains stay in [0.5, 1.5] x neutral.
 GAIN_SCALE = 0.5
+#: The heading target: upright, facing +x (quaternion w, x, y, z).
+UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])
 
 # Left-right mirroring: legs swap, and the lateral joints (hip roll, hip yaw) flip sign. The
 # neutral pose is itself mirror-symmetric, so the same map holds for targets and their deltas.
@@ -80,6 +82,30 @@ ROBOT_OBSERVATION_MIRROR = SignedPermutation.concatenate(
 )
 
 PHYSICS_PRESETS = {"2kHz": 0.0005, "1kHz": 0.001}
+
+
+def _with_foot_sensors(spec: mujoco.MjSpec) -> mujoco.MjSpec:
+    """Add, per foot, a contact sensor (net force of all the foot's contacts, world frame) and
+    a velocity sensor (its center of mass, world frame): MuJoCo computes both in C, where a
+    Python pass over the contacts after every step cost ~65 us."""
+    for body in FOOT_BODIES:
+        force = spec.add_sensor(
+            name=f"{body}-contact-force",
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            objname=body,
+        )
+        # intprm: data fields (the force only), reduction (3: net force), one output.
+        force.intprm[0] = 1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE)
+        force.intprm[1] = 3
+        force.intprm[2] = 1
+        spec.add_sensor(
+            name=f"{body}-velocity",
+            type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            objname=body,
+        )
+    return spec
 
 
 class CassieEnv(gym.Env):
@@ -200,11 +226,22 @@ class CassieEnv(gym.Env):
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
 
-        self.model = load_cassie_model()
+        self.model = _with_foot_sensors(load_cassie_spec()).compile()
         self.model.opt.timestep = float(physics_dt)
         self._gear = self.model.actuator_gear[:, 0].copy()
+        g = self._gear
+        # Motor force = P/g * target - P/g^2 * (g q) - D/g^2 * (g qdot), so that the joint
+        # torque g * force = P (target - q) - D qdot. The neutral gain and bias parameters:
+        self._neutral_gain = NEUTRAL_P_GAIN / g
+        self._neutral_p_bias = -NEUTRAL_P_GAIN / g**2
+        self._neutral_d_bias = -NEUTRAL_D_GAIN / g**2
+        # Views into the model, written in place every step.
+        self._gain_view = self.model.actuator_gainprm[:, 0]
+        self._p_bias_view = self.model.actuator_biasprm[:, 1]
+        self._d_bias_view = self.model.actuator_biasprm[:, 2]
         self._make_pd_actuators()
         self.data = mujoco.MjData(self.model)
+        self._warnings = self.data.warning.number  # a view: cleared before every step
         self.nominal_frame_skip = max(1, round(1.0 / (policy_rate * physics_dt)))
         self.frame_skip = self.nominal_frame_skip
         self.metadata = {**self.metadata, "render_fps": policy_rate}
@@ -216,11 +253,14 @@ class CassieEnv(gym.Env):
         self._passive_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in PASSIVE_JOINTS])
         self._passive_qvel = np.array([m.jnt_dofadr[m.joint(n).id] for n in PASSIVE_JOINTS])
         self._foot_body = np.array([m.body(n).id for n in FOOT_BODIES])
-        geom_foot = np.full(m.ngeom, -1)
-        for foot, body in enumerate(self._foot_body):
-            geom_foot[m.geom_bodyid == body] = foot
-        self._geom_foot_list = geom_foot.tolist()  # foot index of each geom, or -1
-        self._wrench = np.zeros(6)
+        # sensordata entries of the foot sensors: (force, velocity) x (left, right) x xyz.
+        self._foot_sensor_index = np.concatenate(
+            [
+                m.sensor_adr[m.sensor(f"{body}-{kind}").id] + np.arange(3)
+                for kind in ("contact-force", "velocity")
+                for body in FOOT_BODIES
+            ]
+        )
         self._pelvis = m.body("cassie-pelvis").id
         self._floor = m.geom("floor").id
         self._home_qpos = m.key_qpos[m.key("home").id].copy()
@@ -246,6 +286,7 @@ class CassieEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, (ROBOT_LAYOUT.size,), dtype=np.float32)
         self.command = np.zeros(2)
         self.encoder_offset = np.zeros(14)
+        self._neutral_ctrl = NEUTRAL_POSE.copy()
         self._action = np.zeros(n_act)
         self._last_obs = np.zeros(ROBOT_LAYOUT.size, dtype=np.float32)
         self._renderer: mujoco.Renderer | None = None
@@ -269,12 +310,9 @@ class CassieEnv(gym.Env):
 
     def _set_gains(self, p_scale: NDArray | float = 1.0, d_scale: NDArray | float = 1.0) -> None:
         """Set the servos to ``p_scale`` x neutral P and ``d_scale`` x neutral D gains."""
-        # Motor force = P/g * target - P/g^2 * (g q) - D/g^2 * (g qdot), so that the joint torque
-        # g * force = P (target - q) - D qdot.
-        g = self._gear
-        self.model.actuator_gainprm[:, 0] = NEUTRAL_P_GAIN / g * p_scale
-        self.model.actuator_biasprm[:, 1] = -NEUTRAL_P_GAIN / g**2 * p_scale
-        self.model.actuator_biasprm[:, 2] = -NEUTRAL_D_GAIN / g**2 * d_scale
+        np.multiply(self._neutral_gain, p_scale, out=self._gain_view)
+        np.multiply(self._neutral_p_bias, p_scale, out=self._p_bias_view)
+        np.multiply(self._neutral_d_bias, d_scale, out=self._d_bias_view)
 
     # --- gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -303,7 +341,9 @@ class CassieEnv(gym.Env):
         self.command = self._sample_command(rng)
         self._action = np.zeros(self.action_space.shape[0])
         self._set_gains()
-        d.ctrl[:] = NEUTRAL_POSE - self.encoder_offset[:10]
+        # The robot's PD acts on encoder readings: an offset encoder shifts where it holds.
+        self._neutral_ctrl = NEUTRAL_POSE - self.encoder_offset[:10]
+        d.ctrl[:] = self._neutral_ctrl
         self._pelvis_velocity = d.qvel[0:3].copy()
         self._last_obs = self._observe()
         info = self._info(np.zeros(3), self._action, fell=False, physics_error=False)
@@ -322,24 +362,25 @@ class CassieEnv(gym.Env):
         previous_action = self._action
         self._action = action
 
-        targets = NEUTRAL_POSE + TARGET_SCALE * action[:10]
-        if self.learn_gains:
-            self._set_gains(1.0 + GAIN_SCALE * action[10:20], 1.0 + GAIN_SCALE * action[20:30])
-        # The robot's PD acts on encoder readings: an offset encoder shifts where it holds.
+        # Few numpy calls, in place where possible: per step they cost more than the math.
         d = self.data
-        d.ctrl[:] = targets - self.encoder_offset[:10]
-        d.warning.number[:] = 0
+        d.ctrl[:] = self._neutral_ctrl + TARGET_SCALE * action[:10]
+        if self.learn_gains:
+            scale = 1.0 + GAIN_SCALE * action[10:30]
+            self._set_gains(scale[:10], scale[10:])
+        self._warnings[:] = 0
         mujoco.mj_step(self.model, d, nstep=self.frame_skip)
 
-        physics_error = bool(d.warning.number.any()) or not (
-            np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
-        )
+        # MuJoCo warns (and resets the state) on non-finite or huge (> 1e10) values, so the
+        # sums are finite unless something slipped past it.
+        qpos, qvel = d.qpos, d.qvel
+        physics_error = bool(self._warnings.any()) or not math.isfinite(qpos.sum() + qvel.sum())
         dt = self.frame_skip * self.model.opt.timestep
         if physics_error:
             acceleration = np.zeros(3)
             fell = False
         else:
-            velocity = d.qvel[0:3].copy()
+            velocity = qvel[0:3].copy()
             acceleration = (velocity - self._pelvis_velocity) / dt
             self._pelvis_velocity = velocity
             self._last_obs = self._observe()
@@ -361,7 +402,7 @@ class CassieEnv(gym.Env):
             raise ValueError(
                 f"action has non-finite entries at {np.flatnonzero(~np.isfinite(action))}"
             )
-        return np.clip(action, -1.0, 1.0)
+        return np.minimum(np.maximum(action, -1.0), 1.0)  # np.clip's wrapper costs more
 
     # --- measurements ---------------------------------------------------------------------------
     def _observe(self) -> NDArray[np.float32]:
@@ -380,38 +421,16 @@ class CassieEnv(gym.Env):
         return bool(height < self.min_pelvis_height or cos_tilt < math.cos(self.max_tilt))
 
     def foot_forces(self) -> NDArray[np.float64]:
-        """Summed contact force on each foot (N, world frame), shape (2, 3)."""
-        m, d = self.model, self.data
-        forces = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
-        if d.ncon == 0:
-            return np.array(forces)
-        # Plain Python over the few contacts: right after 50 physics steps every numpy call
-        # runs with cold caches, and this loop makes fewer of them than a vectorized pass.
-        geom_foot, wrench, frames = self._geom_foot_list, self._wrench, d.contact.frame
-        for i, (geom1, geom2) in enumerate(d.contact.geom.tolist()):
-            foot1, foot2 = geom_foot[geom1], geom_foot[geom2]
-            if foot1 < 0 and foot2 < 0:
-                continue
-            mujoco.mj_contactForce(m, d, i, wrench)
-            fn, ft1, ft2 = wrench[0], wrench[1], wrench[2]
-            # Contact frame rows: normal, two tangents; world force = frame^T f, on geom2.
-            r = frames[i].tolist()
-            world = [fn * r[k] + ft1 * r[k + 3] + ft2 * r[k + 6] for k in range(3)]
-            for foot, sign in ((foot2, 1.0), (foot1, -1.0)):
-                if foot >= 0:
-                    total = forces[foot]
-                    for k in range(3):
-                        total[k] += sign * world[k]
-        return np.array(forces)
+        """Summed contact force on each foot (N, world frame), shape (2, 3).
+
+        From a MuJoCo contact sensor per foot (net force of all its contacts), which reports
+        the force the foot exerts; the force on the foot is its negative.
+        """
+        return -self.data.sensordata[self._foot_sensor_index[:6]].reshape(2, 3)
 
     def foot_velocities(self) -> NDArray[np.float64]:
-        """Linear velocity of each foot body (m/s, world frame), shape (2, 3)."""
-        out = np.zeros((2, 3))
-        res = np.zeros(6)
-        for foot, body in enumerate(self._foot_body):
-            mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, body, res, 0)
-            out[foot] = res[3:]
-        return out
+        """Linear velocity of each foot body's center of mass (m/s, world frame), shape (2, 3)."""
+        return self.data.sensordata[self._foot_sensor_index[6:]].reshape(2, 3)
 
     def _foot_positions(self) -> NDArray[np.float64]:
         """Feet relative to the pelvis, in the pelvis heading (yaw-only) frame, shape (2, 3)."""
@@ -427,17 +446,18 @@ class CassieEnv(gym.Env):
 
     def _info(self, acceleration, previous_action, *, fell: bool, physics_error: bool) -> dict:
         d = self.data
+        qpos, qvel = d.qpos, d.qvel
         return {
             "foot_force": self.foot_forces(),
             "foot_velocity": self.foot_velocities(),
-            "pelvis_velocity": d.qvel[0:3].copy(),
-            "pelvis_orientation": d.qpos[3:7].copy(),
-            "target_orientation": np.array([1.0, 0.0, 0.0, 0.0]),
-            "pelvis_angular_velocity": d.qvel[3:6].copy(),
+            "pelvis_velocity": qvel[0:3].copy(),
+            "pelvis_orientation": qpos[3:7].copy(),
+            "target_orientation": UPRIGHT.copy(),
+            "pelvis_angular_velocity": qvel[3:6].copy(),
             "pelvis_acceleration": acceleration,
             "motor_torque": d.actuator_force.copy(),
             "action": self._action.copy(),
-            "previous_action": np.asarray(previous_action, dtype=np.float64).copy(),
+            "previous_action": previous_action.copy(),
             "command": self.command.copy(),
             "dt": 0.0,
             "fell": fell,

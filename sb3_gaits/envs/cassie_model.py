@@ -18,8 +18,8 @@ class CassieModelUnavailable(RuntimeError):
     """The Cassie model could be had neither from ``MENAGERIE_ROOT`` nor by download."""
 
 
-def load_cassie_model(entry: str = "scene") -> mujoco.MjModel:
-    """Compile Menagerie's Cassie and return the ``MjModel``.
+def load_cassie_spec(entry: str = "scene") -> mujoco.MjSpec:
+    """Parse Menagerie's Cassie into an editable ``MjSpec`` (to add sensors, say).
 
     :param entry: ``"scene"`` (default) for the robot with the scene's floor and lights, or
         ``"cassie"`` for the robot alone.
@@ -29,7 +29,7 @@ def load_cassie_model(entry: str = "scene") -> mujoco.MjModel:
     import mujoco_menagerie
 
     try:
-        return mujoco_menagerie.load(CASSIE, entry)
+        return mujoco_menagerie.get(CASSIE).spec(entry)
     except mujoco_menagerie.UnknownEntryPointError as err:
         raise ValueError(str(err)) from err
     except mujoco_menagerie.MenagerieError as err:
@@ -44,3 +44,13 @@ def load_cassie_model(entry: str = "scene") -> mujoco.MjModel:
             f"mujoco-menagerie can download it, or set MENAGERIE_ROOT to a folder that holds "
             f"{CASSIE}/cassie.xml and scene.xml."
         ) from err
+
+
+def load_cassie_model(entry: str = "scene") -> mujoco.MjModel:
+    """Compile Menagerie's Cassie and return the ``MjModel``.
+
+    :param entry: ``"scene"`` (default) for the robot with the scene's floor and lights, or
+        ``"cassie"`` for the robot alone.
+    :raises CassieModelUnavailable: as :func:`load_cassie_spec`.
+    """
+    return load_cassie_spec(entry).compile()

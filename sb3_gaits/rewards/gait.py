@@ -215,14 +215,11 @@ class GaitSpec:
     def expected_stance(self, phi: ArrayLike) -> NDArray[np.bool_]:
         """Hard schedule: True where each foot is nominally in a non-swing phase, shape (..., 2)."""
         if isinstance(phi, float):  # the per-step path of the environments
-            return np.array(
-                [
-                    not any((phi + theta - p.start) % 1.0 < p.length for p in seq if p.is_swing)
-                    for seq, theta in zip(
-                        self.phases, (self.theta_left, self.theta_right), strict=True
-                    )
-                ]
-            )
+            stance = [True, True]
+            for foot, start, length in self._swing_intervals:
+                if (phi - start) % 1.0 < length:
+                    stance[foot] = False
+            return np.array(stance)
         phi = np.asarray(phi, dtype=np.float64)
         out = np.ones((*phi.shape, 2), dtype=bool)
         for foot, (seq, theta) in enumerate(zip(self.phases, self.offsets, strict=True)):

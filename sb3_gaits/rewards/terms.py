@@ -9,6 +9,7 @@ axes; vector quantities (forces, actions, torques) reduce over the last axis.
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -129,10 +130,11 @@ def step_measurements(
     linear_acceleration: NDArray,
     omega: float = 1.0,
 ) -> Array:
-    """All Appendix measurements of one step in one vectorized kernel evaluation.
+    """All Appendix measurements of one step, for one robot (not batched).
 
-    The same numbers as the per-term functions above (tests check it), a few times faster,
-    because environments evaluate it every step.
+    The same numbers as the per-term functions above (tests check it) in plain Python floats:
+    environments evaluate it every step on a handful of 2- and 3-vectors, where each numpy
+    call costs more than the arithmetic (measured: 9.5 against 20 us a call).
 
     :param foot_force: (2, 3) contact force of the left and right foot, N.
     :param foot_velocity: (2, 3) linear velocity of each foot, m/s.
@@ -148,23 +150,31 @@ def step_measurements(
     :return: array of 10 q values: force left, force right, speed left, speed right, x speed,
         y speed, orientation, action difference, torque, pelvis acceleration.
     """
-    dot = float(np.dot(pelvis_orientation, target_orientation))
-    diff = action - previous_action
-    x = np.empty(10)
-    x[0:2] = np.einsum("ij,ij->i", foot_force, foot_force)
-    x[2:4] = np.einsum("ij,ij->i", foot_velocity, foot_velocity)
-    x[4:6] = np.abs(command[:2] - pelvis_velocity[:2])
-    x[6] = 1.0 - dot * dot
-    x[7] = np.sqrt(np.dot(diff, diff))
-    x[8] = np.sqrt(np.dot(torque, torque))
-    x[9] = np.sqrt(np.dot(angular_velocity, angular_velocity)) + np.sqrt(
-        np.dot(linear_acceleration, linear_acceleration)
+    (f0, f1, f2), (g0, g1, g2) = np.asarray(foot_force).tolist()
+    (u0, u1, u2), (v0, v1, v2) = np.asarray(foot_velocity).tolist()
+    quat, target = np.asarray(pelvis_orientation).tolist(), np.asarray(target_orientation).tolist()
+    dot = sum(a * b for a, b in zip(quat, target, strict=True))
+    diff = np.asarray(action, dtype=np.float64) - previous_action
+    w0, w1, w2 = np.asarray(angular_velocity).tolist()
+    a0, a1, a2 = np.asarray(linear_acceleration).tolist()
+    x = (
+        f0 * f0 + f1 * f1 + f2 * f2,
+        g0 * g0 + g1 * g1 + g2 * g2,
+        u0 * u0 + u1 * u1 + u2 * u2,
+        v0 * v0 + v1 * v1 + v2 * v2,
+        abs(command[0] - pelvis_velocity[0]),
+        abs(command[1] - pelvis_velocity[1]),
+        1.0 - dot * dot,
+        math.sqrt(float(np.dot(diff, diff))),
+        math.sqrt(float(np.dot(torque, torque))),
+        math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) + math.sqrt(a0 * a0 + a1 * a1 + a2 * a2),
     )
-    return 1.0 - np.exp(-_rates(float(omega)) * x)
+    exp = math.exp
+    return np.array([1.0 - exp(-k * v) for k, v in zip(_rates(float(omega)), x, strict=True)])
 
 
 @functools.lru_cache(maxsize=256)
-def _rates(omega: float) -> Array:
+def _rates(omega: float) -> tuple[float, ...]:
     rates = np.array(
         [
             FORCE_RATE * omega,
@@ -179,5 +189,4 @@ def _rates(omega: float) -> Array:
             PELVIS_ACC_RATE,
         ]
     )
-    rates.flags.writeable = False
-    return rates
+    return tuple(rates.tolist())
