@@ -74,11 +74,12 @@ def update_times(n_steps: int) -> dict[str, float]:
     ours.learn(n_steps * venv.num_envs)  # fills the buffer (and trains once)
     buffer = ours.rollout_buffer
     times = {}
-    for coef in (0.4, 0.0):
-        ours.mirror_coef = coef
+    for coef, gradient in ((0.4, True), (0.4, False), (0.0, True)):
+        ours.mirror_coef, ours.mirror_gradient = coef, gradient
         start = time.perf_counter()
         ours.train()
-        times[f"MirrorRecurrentPPO (mirror_coef={coef})"] = time.perf_counter() - start
+        label = f"mirror_coef={coef}" + ("" if coef == 0 else f", mirror_gradient={gradient}")
+        times[f"ours ({label})"] = time.perf_counter() - start
     for batch_size in (9600, 128):
         stock = RecurrentPPO(
             "MlpLstmPolicy",
@@ -139,7 +140,7 @@ def main():
     stock = times["stock RecurrentPPO"]
     print(f"update on one rollout ({args.n_steps * 2} samples, {starts} episode starts, 4 epochs):")
     for name, seconds in times.items():
-        print(f"  {name:38s} {seconds:7.2f} s  (stock / this = {stock / seconds:.1f}x)")
+        print(f"  {name:44s} {seconds:7.2f} s  (stock / this = {stock / seconds:.1f}x)")
 
 
 if __name__ == "__main__":

@@ -174,6 +174,7 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
         actions: th.Tensor,
         lstm_states: RNNStates,
         mirrored_obs: th.Tensor | None = None,
+        mirror_gradient: bool = True,
     ) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor | None]:
         """Values, log-probabilities and mean actions of a padded batch of trajectories.
 
@@ -184,11 +185,19 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
         :param mirrored_obs: optionally the mirror images of ``obs``; the actor then also runs
             on them, from a zero state, in the same LSTM call (the batch doubles rather than
             the number of calls).
+        :param mirror_gradient: whether gradients flow through the actor on ``mirrored_obs``;
+            without, it runs forward only, outside autograd (a cheaper, fixed mirror target).
         :return: values (T, N), log_prob (T, N), mean actions (T, N, act_dim), and the mean
             actions on ``mirrored_obs`` (T, N, act_dim) or None.
         """
         steps, n_seq = obs.shape[:2]
         actor_obs, actor_state = obs, lstm_states.pi
+        detached_mirror = None
+        if mirrored_obs is not None and not mirror_gradient:
+            zero = th.zeros_like(actor_state[0])
+            with th.no_grad():
+                detached_mirror = self.mean_actions(mirrored_obs, (zero, zero))
+            mirrored_obs = None
         if mirrored_obs is not None:
             zero = th.zeros_like(actor_state[0])
             actor_obs = th.cat([obs, mirrored_obs], dim=1)
@@ -206,7 +215,7 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
         )
         log_prob = distribution.log_prob(actions.reshape(steps * n_seq, -1))
         values = self.value_net(latent_vf)
-        mirrored_mean = mean_all[:, n_seq:] if mirrored_obs is not None else None
+        mirrored_mean = mean_all[:, n_seq:] if mirrored_obs is not None else detached_mirror
         return values.view(steps, n_seq), log_prob.view(steps, n_seq), mean, mirrored_mean
 
     def mean_actions(self, obs: th.Tensor, lstm_states: tuple[th.Tensor, th.Tensor]) -> th.Tensor:

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch as th
 from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
+from sb3_contrib.common.recurrent.type_aliases import RNNStates
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -148,12 +149,19 @@ def mirror_error(model, n=200):
 
 
 @needs_model
-def test_mirror_loss_lowers_the_mirror_error():
+@pytest.mark.parametrize("mirror_gradient", [True, False])
+def test_mirror_loss_lowers_the_mirror_error(mirror_gradient):
     # A large coefficient, so that in 1,024 steps the loss is not drowned by the value loss
     # under gradient clipping (with 4.0 the error drops by a quarter, with 40 about sixfold).
     errors = {}
     for coef in (0.0, 40.0):
-        model = make_model(mirror_coef=coef, learning_rate=1e-3, n_steps=128, n_epochs=4)
+        model = make_model(
+            mirror_coef=coef,
+            mirror_gradient=mirror_gradient,
+            learning_rate=1e-3,
+            n_steps=128,
+            n_epochs=4,
+        )
         model.learn(1024)
         errors[coef] = mirror_error(model)
         if coef:
@@ -161,6 +169,22 @@ def test_mirror_loss_lowers_the_mirror_error():
             trained = model.logger.name_to_value["train/mirror_loss"]
             assert 0.2 * errors[coef] < trained < 5 * errors[coef]
     assert errors[40.0] < 0.5 * errors[0.0], errors
+
+
+@needs_model
+def test_detached_mirror_branch_gives_the_same_target_without_its_gradient():
+    policy = make_model(n_steps=8).policy
+    th.nn.init.normal_(policy.action_net.weight, std=0.5)
+    obs, mirrored = th.randn(5, 3, 43), th.randn(5, 3, 43)
+    zero = th.zeros(2, 3, 16)
+    states = RNNStates((zero, zero), (zero, zero))
+    actions = th.zeros(5, 3, 30)
+    both = policy.evaluate_trajectories(obs, actions, states, mirrored, mirror_gradient=True)
+    fixed = policy.evaluate_trajectories(obs, actions, states, mirrored, mirror_gradient=False)
+    for a, b in zip(both, fixed, strict=True):
+        th.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+    assert both[3].requires_grad and not fixed[3].requires_grad
+    assert fixed[2].requires_grad  # the unmirrored branch still trains
 
 
 def test_mirror_coef_must_be_non_negative():

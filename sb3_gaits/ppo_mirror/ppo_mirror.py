@@ -75,7 +75,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
       from a zero state, so the loss covers only trajectories that start an episode, where
       the unmirrored branch starts from zero too (a piece continuing an episode from the last
       rollout would otherwise compare two different memories). Gradients flow through both
-      branches.
+      branches, or (``mirror_gradient=False``) through the unmirrored one only.
 
     :param policy: policy class or alias (``"PDGainLstmPolicy"``, or the stock recurrent ones).
     :param env: the environment (a VecEnv or an env id).
@@ -94,6 +94,9 @@ class MirrorRecurrentPPO(RecurrentPPO):
     :param max_grad_norm: gradient clipping norm.
     :param target_kl: KL early-stop threshold, or None.
     :param mirror_coef: weight of the mirror loss; 0 turns it off.
+    :param mirror_gradient: let gradients flow through both branches of the mirror loss (the
+        symmetry loss as its reference defines it); False makes the mirrored branch a fixed
+        target, run forward only (the authors' later code; a cheaper update).
     :param trajectories_per_batch: trajectories per minibatch (paper: 32).
     :param max_trajectory_length: longest trajectory piece, in steps (paper: 300).
     :param stats_window_size: episodes in the rollout statistics.
@@ -128,6 +131,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
         max_grad_norm: float = 0.5,
         target_kl: float | None = None,
         mirror_coef: float = 0.4,
+        mirror_gradient: bool = True,
         trajectories_per_batch: int = 32,
         max_trajectory_length: int = 300,
         stats_window_size: int = 100,
@@ -143,6 +147,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
         if trajectories_per_batch < 1 or max_trajectory_length < 1:
             raise ValueError("trajectories_per_batch and max_trajectory_length must be >= 1")
         self.mirror_coef = float(mirror_coef)
+        self.mirror_gradient = bool(mirror_gradient)
         self.trajectories_per_batch = int(trajectories_per_batch)
         self.max_trajectory_length = int(max_trajectory_length)
         self._mirror_tensors: tuple[th.Tensor, ...] | None = None
@@ -574,6 +579,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
                     batch["actions"],
                     states,
                     mirrored_obs[rows_t, cols_t] if use_mirror else None,
+                    mirror_gradient=self.mirror_gradient,
                 )
 
                 advantages = batch["advantages"]
