@@ -21,6 +21,7 @@ observations; callbacks see the rollout's steps replayed after it was collected.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -107,6 +108,7 @@ class ActorRolloutWrapper(gym.Wrapper):
         episode_start: bool,
         seed: int,
         max_trajectory_length: int,
+        trainer_pid: int | None = None,
     ) -> RolloutSegment:
         """Step the env ``n_steps`` times with ``actor``, continuing its current episode.
 
@@ -119,6 +121,8 @@ class ActorRolloutWrapper(gym.Wrapper):
         :param seed: seed of the action noise of this segment.
         :param max_trajectory_length: the trainer's trajectory cut, to know which steps'
             actor states it needs.
+        :param trainer_pid: the training process; the segment is abandoned (and this worker
+            exits) when it is gone, rather than running on for minutes after a kill.
         """
         from sb3_gaits.ppo_mirror.ppo_mirror import split_trajectories
 
@@ -140,6 +144,8 @@ class ActorRolloutWrapper(gym.Wrapper):
         infos: list[dict[str, Any]] = []
         obs, start = self._obs, bool(episode_start)
         for t in range(n_steps):
+            if trainer_pid is not None and t % 1000 == 999 and not _process_alive(trainer_pid):
+                raise SystemExit(f"the training process {trainer_pid} is gone")
             seen = normalizer(obs) if normalizer is not None else np.asarray(obs, np.float32)
             states_h[t], states_c[t] = h[:, 0].numpy(), c[:, 0].numpy()
             keep = 0.0 if start else 1.0
@@ -176,6 +182,16 @@ class ActorRolloutWrapper(gym.Wrapper):
             final_raw_observation=np.asarray(obs, np.float32),
             final_state=(h[:, 0].numpy(), c[:, 0].numpy()),
         )
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, owned by someone else
+        return True
+    return True
 
 
 def _wrapped(env_fn: Callable[[], gym.Env]) -> gym.Env:
@@ -218,6 +234,7 @@ class ActorWorkerVecEnv(SubprocVecEnv):
                 bool(episode_starts[i]),
                 int(seeds[i]),
                 max_trajectory_length,
+                os.getpid(),
             )
             remote.send(("env_method", ("collect_segment", args, {})))
         return [remote.recv() for remote in self.remotes]
