@@ -6,6 +6,10 @@ Copies the newest checkpoint of an rl-zoo run folder (``rl_model_<N>_steps.zip``
 and length from the Monitor files and, when TensorBoard logs are given, the mean of the gait
 scalars logged in that span. ``python -m sb3_gaits.train ... -i DEST/rl_model_<N>_steps.zip``
 resumes from it.
+
+A run resumed from an earlier snapshot is snapshotted with ``--offset N`` (the samples before
+it): the curve already in ``DEST`` keeps its rows up to N, and the new run's rows follow, so
+one CSV spans every interruption.
 """
 
 from __future__ import annotations
@@ -107,8 +111,14 @@ def snapshot(
         for found in run.glob(f"*/{meta}"):
             shutil.copy2(found, dest / meta)
     rows = learning_curve(run, Path(tb_dir) if tb_dir else None, offset)
-    with (dest / "learning_curve.csv").open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["samples"])
+    curve = dest / "learning_curve.csv"
+    if offset > 0 and curve.is_file():
+        with curve.open(newline="") as f:
+            earlier = [row for row in csv.DictReader(f) if int(row["samples"]) <= offset]
+        rows = earlier + [row for row in rows if row["samples"] > offset]
+    with curve.open("w", newline="") as f:
+        fields = list(dict.fromkeys(key for row in rows for key in row)) or ["samples"]
+        writer = csv.DictWriter(f, fieldnames=fields, restval="")
         writer.writeheader()
         writer.writerows(rows)
     return dest / checkpoint.name

@@ -294,6 +294,26 @@ def test_snapshot_is_resumable(trained, tmp_path):
     assert resumed.num_timesteps == 384
 
 
+def test_snapshot_of_a_resumed_run_extends_the_curve(trained, tmp_path):
+    import csv
+
+    folder, run = trained
+    dest = tmp_path / "snap"
+    dest.mkdir()
+    earlier = [{"samples": s, "episode_length_mean": f"{s / 1e4:.0f}"} for s in (50000, 100000)]
+    earlier.append({"samples": 150000, "episode_length_mean": "dropped"})  # after the offset
+    with (dest / "learning_curve.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=["samples", "episode_length_mean"])
+        writer.writeheader()
+        writer.writerows(earlier)
+    assert cli_main(["snapshot", str(run), str(dest), "--offset", "100000"]) == 0
+    rows = list(csv.DictReader((dest / "learning_curve.csv").open()))
+    assert [r["samples"] for r in rows] == ["50000", "100000", "150000"]
+    assert [r["episode_length_mean"] for r in rows[:2]] == ["5", "10"]
+    # The resumed run's 256 samples fall into the bin after the offset.
+    assert rows[2]["episode_length_mean"] not in ("", "dropped")
+
+
 def test_snapshot_without_checkpoint(tmp_path, capsys):
     assert cli_main(["snapshot", str(tmp_path), str(tmp_path / "d")]) == 2
     assert "no rl_model" in capsys.readouterr().err

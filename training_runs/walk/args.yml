@@ -14,7 +14,7 @@
   - - eval_episodes
     - 5
   - - eval_freq
-    - 25000
+    - 200000
   - - gym_packages
     - - sb3_gaits
   - - hyperparams
@@ -34,7 +34,7 @@
   - - n_startup_trials
     - 10
   - - n_timesteps
-    - -1
+    - 40000000
   - - n_trials
     - 500
   - - no_optim_plots
@@ -52,11 +52,11 @@
   - - sampler
     - tpe
   - - save_freq
-    - 500000
+    - 250000
   - - save_replay_buffer
     - false
   - - seed
-    - 0
+    - 301822554
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - ''
+    - training_runs/walk/rl_model_2000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
@@ -74,7 +74,7 @@
   - - uuid
     - false
   - - vec_env
-    - subproc
+    - dummy
   - - verbose
     - 1
   - - wandb_entity
