@@ -22,14 +22,18 @@ def _plot_gait(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from sb3_gaits.bar import get_bar, verdict_table
     from sb3_gaits.evaluation import evaluate_agent, result_json, save_force_figure
 
     try:
+        bar = get_bar(args.bar) if args.bar else None
+        if bar is not None and args.speeds is None:
+            args.speeds = list(bar.speeds)
         result = evaluate_agent(
             args.agent,
             env_id=args.env,
             gait=args.gait,
-            speeds=args.speeds,
+            speeds=args.speeds or [0.5, 1.0, 1.5],
             episodes=args.episodes,
             steps=args.steps,
             dynamics_randomization=not args.no_randomization,
@@ -41,6 +45,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.figure:
         save_force_figure(result, args.figure)
     print(result_json(result) if args.json else result.table())
+    if bar is not None:
+        verdicts = bar.check(result.rows)
+        print(verdict_table(verdicts), file=sys.stderr if args.json else sys.stdout)
+        return 0 if all(ok for _, ok, _ in verdicts) else 1
     return 0
 
 
@@ -120,7 +128,14 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--env", help="env id (default: the agent file's name)")
     evaluate.add_argument("--gait", help="override the gait (CassieGait-v0 agents)")
     evaluate.add_argument(
-        "--speeds", type=float, nargs="+", default=[0.5, 1.0, 1.5], help="commanded vx values, m/s"
+        "--speeds",
+        type=float,
+        nargs="+",
+        help="commanded vx values, m/s (default: the bar's, or 0.5 1.0 1.5)",
+    )
+    evaluate.add_argument(
+        "--bar",
+        help="check the gait-fidelity bar of this gait (walk, hop); exit status 1 if not met",
     )
     evaluate.add_argument("--episodes", type=int, default=5, help="episodes per speed")
     evaluate.add_argument("--steps", type=int, default=400, help="steps per episode (40 Hz)")

@@ -16,7 +16,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from sb3_gaits.fidelity import GaitRecord, gait_fidelity
+from sb3_gaits.fidelity import GaitRecord, circular_mean, gait_fidelity
 from sb3_gaits.rewards import GaitSpec
 
 #: Columns of the printed table: (key, header, format).
@@ -177,7 +177,9 @@ def _summarize(spec: GaitSpec, vx: float, records: list[GaitRecord]) -> dict:
     row = {"gait": spec.name, "vx": vx, "episodes": len(records)}
     for key in metrics[0]:
         values = [m[key] for m in metrics if np.isfinite(m[key])]
-        row[key] = float(np.mean(values)) if values else float("nan")
+        # Offsets live on the circle: episodes at 0.98 and 0.02 average to 0, not 0.5.
+        mean = circular_mean if key == "phase_offset" else np.mean
+        row[key] = float(mean(values)) if values else float("nan")
     row["fall_rate"] = row.pop("fell")
     row["commanded_offset"] = float(offset)
     row["commanded_duty"] = float(np.mean(duty))

@@ -225,6 +225,15 @@ def test_evaluate_numbers_match_the_recorded_contacts(trained, tmp_path):
     assert code == 0 and figure.stat().st_size > 10_000
 
 
+def test_evaluate_with_the_bar_reports_a_tiny_agent_as_failing(trained, capsys):
+    _, run = trained
+    code = cli_main(["evaluate", str(run), "--bar", "walk", "--episodes", "1", "--steps", "30"])
+    out = capsys.readouterr().out
+    # The bar's three speeds were evaluated, and an untrained agent falls.
+    assert code == 1 and out.rstrip().endswith("bar NOT met")
+    assert "vx 1.50: no falls" in out and "FAIL" in out
+
+
 def test_evaluate_json_is_strict(trained, capsys):
     _, run = trained
     cli_main(

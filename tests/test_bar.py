@@ -1,0 +1,68 @@
+"""The gait-fidelity bar on synthetic evaluation rows."""
+
+import math
+
+import pytest
+
+from sb3_gaits.bar import BARS, get_bar, verdict_table
+
+
+def row(vx, **changes):
+    base = {
+        "vx": vx,
+        "fall_rate": 0.0,
+        "vx_error": 0.1,
+        "contact_agreement_left": 0.93,
+        "contact_agreement_right": 0.91,
+        "duty_factor_left": 0.62,
+        "duty_factor_right": 0.58,
+        "commanded_duty": 0.6,
+        "phase_offset": 0.52,
+        "flight_share": 0.0,
+    }
+    return {**base, **changes}
+
+
+def walk_rows(**changes):
+    return [row(vx, **changes) for vx in (0.5, 1.0, 1.5)]
+
+
+def test_a_faithful_walk_meets_the_bar():
+    verdicts = BARS["walk"].check(walk_rows())
+    assert len(verdicts) == 3 * 7 and all(ok for _, ok, _ in verdicts)
+    assert verdict_table(verdicts).endswith("bar met")
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"fall_rate": 0.2},
+        {"vx_error": 0.16},
+        {"contact_agreement_right": 0.89},
+        {"duty_factor_left": 0.75},
+        {"phase_offset": 0.37},
+        {"phase_offset": math.nan},  # no touchdowns: undefined, never a pass
+    ],
+)
+def test_each_walk_criterion_can_fail(changes):
+    verdicts = BARS["walk"].check(walk_rows(**changes))
+    failed = [name for name, ok, _ in verdicts if not ok]
+    assert len(failed) == 3  # the one criterion, at each of the three speeds
+    assert verdict_table(verdicts).endswith("bar NOT met")
+
+
+def test_a_missing_speed_fails():
+    assert not BARS["walk"].met(walk_rows()[:2])
+
+
+def test_hop_offset_is_measured_on_the_circle_and_needs_flight():
+    hop = BARS["hop"]
+    rows = [row(vx, phase_offset=0.97, flight_share=1.0) for vx in (0.0, 0.5)]
+    assert hop.met(rows)  # 0.97 is 0.03 from 0
+    assert not hop.met([{**r, "phase_offset": 0.5} for r in rows])
+    assert not hop.met([{**r, "flight_share": 0.9} for r in rows])
+
+
+def test_unknown_bar_names_the_choices():
+    with pytest.raises(ValueError, match=r"\['hop', 'walk'\]"):
+        get_bar("gallop")
