@@ -63,6 +63,29 @@ def _snapshot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ship(args: argparse.Namespace) -> int:
+    from sb3_gaits.shipping import DOCS_AGENTS, ship
+    from sb3_gaits.zoo import TRAINED_AGENTS
+
+    try:
+        shipped = ship(
+            args.checkpoint,
+            args.gait,
+            curve_csv=args.curve,
+            dest_root=args.dest or TRAINED_AGENTS,
+            docs_root=args.docs or DOCS_AGENTS,
+            episodes=args.episodes,
+            steps=args.steps,
+            force=args.force,
+        )
+    except ValueError as err:
+        print(f"sb3-gaits ship: {err}", file=sys.stderr)
+        return 2
+    print((shipped.evidence / "evaluation.txt").read_text())
+    print(f"agent: {shipped.agent}\nevidence: {shipped.evidence}")
+    return 0
+
+
 def _sweep(args: argparse.Namespace, train_args: list[str]) -> int:
     from sb3_gaits.sweep import sweep
 
@@ -164,6 +187,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="samples trained before this run folder began (resumed runs)",
     )
     snap.set_defaults(handler=_snapshot)
+
+    ship = commands.add_parser(
+        "ship",
+        help="evaluate a checkpoint against its gait's bar and add it to trained_agents/",
+        description="Evaluate a checkpoint against the gait-fidelity bar (randomization on); "
+        "if it meets it (or with --force), write it in rl-zoo's trained-agents layout and its "
+        "evaluation table, Fig. 5, learning curve and a GIF under docs/agents/GAIT/.",
+    )
+    ship.add_argument("checkpoint", help="rl_model_<N>_steps.zip with its VecNormalize beside it")
+    ship.add_argument("--gait", required=True, help="the gait it was trained on (walk, hop)")
+    ship.add_argument("--curve", help="learning_curve.csv (default: beside the checkpoint)")
+    ship.add_argument("--episodes", type=int, default=5, help="evaluation episodes per speed")
+    ship.add_argument("--steps", type=int, default=400, help="evaluation episode length")
+    ship.add_argument("--force", action="store_true", help="ship even if the bar is not met")
+    ship.add_argument("--dest", help="trained-agents folder (default: trained_agents/)")
+    ship.add_argument("--docs", help="evidence folder (default: docs/agents/)")
+    ship.set_defaults(handler=_ship)
 
     sweep = commands.add_parser(
         "sweep",

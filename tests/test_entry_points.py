@@ -326,3 +326,57 @@ def test_snapshot_of_a_resumed_run_extends_the_curve(trained, tmp_path):
 def test_snapshot_without_checkpoint(tmp_path, capsys):
     assert cli_main(["snapshot", str(tmp_path), str(tmp_path / "d")]) == 2
     assert "no rl_model" in capsys.readouterr().err
+
+
+def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(trained, tmp_path):
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    _, run = trained
+    checkpoint = run / "rl_model_256_steps.zip"
+    dest, docs = tmp_path / "agents", tmp_path / "docs"
+    common = ["--dest", str(dest), "--docs", str(docs), "--episodes", "1", "--steps", "30"]
+    assert cli_main(["ship", str(checkpoint), "--gait", "walk", *common]) == 2
+    assert not dest.exists() and not docs.exists()  # nothing written below the bar
+    assert cli_main(["ship", str(checkpoint), "--gait", "walk", "--force", *common]) == 0
+    agent = dest / "ppo_lstm" / "CassieWalk-v0_1" / "CassieWalk-v0.zip"
+    meta = agent.parent / "CassieWalk-v0"
+    assert (meta / "vecnormalize.pkl").is_file() and (meta / "config.yml").is_file()
+    assert agent.stat().st_size < 0.8 * checkpoint.stat().st_size  # no optimizer state
+    loaded = MirrorRecurrentPPO.load(agent)
+    original = MirrorRecurrentPPO.load(checkpoint)
+    for a, b in zip(loaded.policy.parameters(), original.policy.parameters(), strict=True):
+        assert th_equal(a, b)
+    report = (docs / "walk" / "evaluation.txt").read_text()
+    assert "bar NOT met" in report
+    for name in ("fig5.png", "walk.gif", "evaluation.json"):
+        assert (docs / "walk" / name).stat().st_size > 100
+    # Stock rl-zoo finds it in the trained-agents layout.
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rl_zoo3.enjoy",
+            "--algo",
+            "ppo_lstm",
+            "--env",
+            "CassieWalk-v0",
+            "--gym-packages",
+            "sb3_gaits",
+            "-f",
+            str(dest),
+            "-n",
+            "20",
+            "--no-render",
+        ],
+        env={**os.environ, "MUJOCO_GL": "egl"},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+
+
+def th_equal(a, b) -> bool:
+    import torch as th
+
+    return bool(th.equal(a.detach(), b.detach()))
