@@ -132,7 +132,7 @@ def evaluate_agent(
         )
         if gait is not None:
             kwargs["gait"] = gait
-        env = _make_vec_env(env_id, kwargs, stats)
+        env = make_eval_env(env_id, kwargs, stats)
         spec = env.get_attr("gait")[0]
         speed_records = []
         for episode in range(episodes):
@@ -143,7 +143,9 @@ def evaluate_agent(
     return EvaluationResult(rows, records, spec)
 
 
-def _make_vec_env(env_id: str, kwargs: dict, stats: Path | None):
+def make_eval_env(env_id: str, kwargs: dict, stats: Path | None):
+    """One ``env_id`` env built with ``kwargs`` in a DummyVecEnv, normalized with the frozen
+    ``VecNormalize`` statistics ``stats`` (a path) when given."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     env = DummyVecEnv([lambda: gym.make(env_id, **kwargs)])

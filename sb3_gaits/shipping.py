@@ -111,20 +111,15 @@ def save_gif(
 ) -> Path:
     """A headless-rendered GIF of the agent at command (vx, 0), every other policy step
     (20 frames per second at the default 40 Hz)."""
-    import gymnasium as gym
     from PIL import Image
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
+    from sb3_gaits.evaluation import find_vecnormalize, make_eval_env
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
     model = MirrorRecurrentPPO.load(agent, device="cpu")
     width, height = size
     kwargs = dict(command=(vx, 0.0), render_mode="rgb_array", width=width, height=height)
-    env = DummyVecEnv([lambda: gym.make(env_id, **kwargs)])
-    stats = agent.parent / env_id / "vecnormalize.pkl"
-    if stats.is_file():
-        env = VecNormalize.load(str(stats), env)
-        env.training, env.norm_reward = False, False
+    env = make_eval_env(env_id, kwargs, find_vecnormalize(agent, env_id))
     env.seed(seed)
     obs, state, start = env.reset(), None, np.ones(1, dtype=bool)
     frames = []

@@ -2,12 +2,11 @@
 
 import os
 
-import gymnasium as gym
 import numpy as np
 import pytest
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import sb3_gaits  # noqa: F401
+from sb3_gaits.evaluation import make_eval_env
 from sb3_gaits.zoo import ALGO, TRAINED_AGENTS
 
 SHIPPED = sorted(TRAINED_AGENTS.glob(f"{ALGO}/*_1/*.zip"))
@@ -26,11 +25,7 @@ def test_shipped_agent_stays_up_for_400_steps(agent):
     env_id = agent.stem
     model = MirrorRecurrentPPO.load(agent, device="cpu")
     kwargs = dict(command=COMMAND.get(env_id, (0.5, 0.0)), max_episode_steps=400)
-    env = VecNormalize.load(
-        str(agent.parent / env_id / "vecnormalize.pkl"),
-        DummyVecEnv([lambda: gym.make(env_id, **kwargs)]),
-    )
-    env.training, env.norm_reward = False, False
+    env = make_eval_env(env_id, kwargs, agent.parent / env_id / "vecnormalize.pkl")
     env.seed(0)
     obs, state, start = env.reset(), None, np.ones(1, dtype=bool)
     for step in range(400):
