@@ -237,4 +237,13 @@ class ActorWorkerVecEnv(SubprocVecEnv):
                 os.getpid(),
             )
             remote.send(("env_method", ("collect_segment", args, {})))
-        return [remote.recv() for remote in self.remotes]
+        segments = []
+        for i, remote in enumerate(self.remotes):
+            try:
+                segments.append(remote.recv())
+            except EOFError:
+                raise RuntimeError(
+                    f"env worker {i} died while collecting a rollout segment (its traceback "
+                    "is printed above)"
+                ) from None
+        return segments

@@ -1,5 +1,6 @@
 """Rollouts collected inside the env workers (ActorWorkerVecEnv) against the in-process path."""
 
+import contextlib
 import os
 
 import numpy as np
@@ -116,3 +117,39 @@ def test_observation_normalizer_matches_vec_normalize(stats):
     normalizer = ObservationNormalizer.from_running_stats(venv.obs_rms, venv.clip_obs, venv.epsilon)
     obs = np.random.default_rng(0).normal(0, 5, (7, len(stats[0])))
     np.testing.assert_allclose(normalizer(obs), venv.normalize_obs(obs), rtol=1e-6)
+
+
+class _Crashing:
+    """An env whose step raises after a few steps (pickled into the worker by value)."""
+
+    def __new__(cls):
+        import gymnasium as gym
+
+        class Crash(gym.Wrapper):
+            def __init__(self, env):
+                super().__init__(env)
+                self.steps = 0
+
+            def step(self, action):
+                self.steps += 1
+                if self.steps > 5:
+                    raise OSError("simulated crash")
+                return self.env.step(action)
+
+        return Crash(gym.make("CassieWalk-v0"))
+
+
+def test_a_worker_that_dies_mid_segment_is_reported():
+    model = make_model(ActorWorkerVecEnv)
+    venv = ActorWorkerVecEnv([_Crashing, _Crashing])
+    try:
+        venv.reset()
+        zero = np.zeros((2, 2, 16), np.float32)
+        with pytest.raises(RuntimeError, match="env worker 0 died"):
+            venv.collect_segments(
+                model.policy.actor_copy(), None, 50, (zero, zero), [True, True], [0, 1], 300
+            )
+    finally:
+        model.env.close()
+        with contextlib.suppress(BrokenPipeError, EOFError):  # its workers are gone
+            venv.close()
