@@ -81,6 +81,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self.gait = make_gait(gait)
         self._omega = float(locomotion_weight(self.gait.swing_ratio))
         self._duty = self.gait.duty_factor()
+        self._commanded_offset = (self.gait.theta_left - self.gait.theta_right) % 1.0
         self._ratios = self.gait.ratios.ravel().astype(np.float32)
         self.weights = weights or RewardWeights()
         self.random_start_phase = bool(random_start_phase)
@@ -107,6 +108,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self.gait = gait
         self._omega = float(locomotion_weight(gait.swing_ratio))
         self._duty = gait.duty_factor()
+        self._commanded_offset = (gait.theta_left - gait.theta_right) % 1.0
         self._ratios = gait.ratios.ravel().astype(np.float32)
 
     def _full_observation(self, robot_obs: NDArray) -> NDArray[np.float32]:
@@ -148,7 +150,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         force = info["foot_force"]
         info["foot_contact"] = np.einsum("ij,ij->i", force, force) > self.contact_threshold**2
         info["expected_stance"] = self.gait.expected_stance(self.phi)
-        info["commanded_offset"] = (self.gait.theta_left - self.gait.theta_right) % 1.0
+        info["commanded_offset"] = self._commanded_offset
         info["commanded_duty"] = self._duty.copy()
         # The reward is for the cycle time the step was taken at; then the clock moves on.
         self.phi = (self.phi + info["dt"] / self.gait.period) % 1.0

@@ -172,17 +172,22 @@ def component_weights(
         single-gait reward.
     """
     weights = weights or RewardWeights()
-    coefficients = np.asarray(coefficients, dtype=np.float64)
-    n = len(MEASUREMENT_NAMES) + (0 if locomotion_weight is None else len(TRANSITION_NAMES))
-    w = np.empty(n)
-    w[0:2] = coefficients[:, 0] * (weights.bipedal / len(FOOT_NAMES))
-    w[2:4] = coefficients[:, 1] * (weights.bipedal / len(FOOT_NAMES))
-    w[4:7] = -weights.cmd / 3.0
-    w[7:10] = -weights.smooth / 3.0
+    # Plain floats: environments call this every step with one (2, 2) array.
+    (force_left, speed_left), (force_right, speed_right) = np.asarray(
+        coefficients, dtype=np.float64
+    ).tolist()
+    foot = weights.bipedal / len(FOOT_NAMES)
+    w = [
+        force_left * foot,
+        force_right * foot,
+        speed_left * foot,
+        speed_right * foot,
+        *[-weights.cmd / 3.0] * 3,
+        *[-weights.smooth / 3.0] * 3,
+    ]
     if locomotion_weight is not None:
-        w[10] = weights.standing * (locomotion_weight - 1.0)
-        w[11] = -weights.hop_symmetry
-    return w
+        w += [weights.standing * (locomotion_weight - 1.0), -weights.hop_symmetry]
+    return np.array(w)
 
 
 def single_gait_reward(

@@ -194,18 +194,25 @@ class GaitSpec:
         """(TABLE_SIZE + 1, 2, 2) samples of the exact coefficients on [0, 1], built once."""
         return self.exact_expected_coefficients(np.arange(TABLE_SIZE + 1) / TABLE_SIZE)
 
+    @cached_property
+    def _coefficient_rows(self) -> list[list[float]]:
+        """The table as Python lists of 4 floats, for the scalar lookup."""
+        return self.coefficient_table.reshape(TABLE_SIZE + 1, 4).tolist()
+
     def expected_coefficients(self, phi: ArrayLike) -> NDArray[np.float64]:
         """E[C_frc], E[C_spd] of both feet at cycle time ``phi``, shape (..., 2, 2).
 
         Axis -2 is the foot (left, right), axis -1 the quantity (force, speed). Linear
         interpolation in a precomputed table; ``phi`` may be any real (period 1).
         """
-        table = self.coefficient_table
-        if isinstance(phi, float):  # the per-step path of the environments
+        if isinstance(phi, float):  # the per-step path of the environments: plain floats
             position = (phi % 1.0) * TABLE_SIZE
             index = min(int(position), TABLE_SIZE - 1)
             frac = position - index
-            return table[index] * (1.0 - frac) + table[index + 1] * frac
+            rows = self._coefficient_rows
+            a, b = rows[index], rows[index + 1]
+            return np.array([x + (y - x) * frac for x, y in zip(a, b, strict=True)]).reshape(2, 2)
+        table = self.coefficient_table
         position = np.mod(np.asarray(phi, dtype=np.float64), 1.0) * TABLE_SIZE
         index = np.minimum(position.astype(np.intp), TABLE_SIZE - 1)
         frac = (position - index)[..., None, None]

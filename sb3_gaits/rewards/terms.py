@@ -152,9 +152,11 @@ def step_measurements(
     """
     (f0, f1, f2), (g0, g1, g2) = np.asarray(foot_force).tolist()
     (u0, u1, u2), (v0, v1, v2) = np.asarray(foot_velocity).tolist()
-    quat, target = np.asarray(pelvis_orientation).tolist(), np.asarray(target_orientation).tolist()
-    dot = sum(a * b for a, b in zip(quat, target, strict=True))
-    diff = np.asarray(action, dtype=np.float64) - previous_action
+    q0, q1, q2, q3 = np.asarray(pelvis_orientation).tolist()
+    t0, t1, t2, t3 = np.asarray(target_orientation).tolist()
+    dot = q0 * t0 + q1 * t1 + q2 * t2 + q3 * t3
+    diff = np.subtract(action, previous_action)
+    torque = np.asarray(torque, dtype=np.float64)
     w0, w1, w2 = np.asarray(angular_velocity).tolist()
     a0, a1, a2 = np.asarray(linear_acceleration).tolist()
     x = (
@@ -165,8 +167,8 @@ def step_measurements(
         abs(command[0] - pelvis_velocity[0]),
         abs(command[1] - pelvis_velocity[1]),
         1.0 - dot * dot,
-        math.sqrt(float(np.dot(diff, diff))),
-        math.sqrt(float(np.dot(torque, torque))),
+        math.sqrt(float(diff @ diff)),
+        math.sqrt(float(torque @ torque)),
         math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) + math.sqrt(a0 * a0 + a1 * a1 + a2 * a2),
     )
     exp = math.exp
