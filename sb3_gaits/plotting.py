@@ -1,8 +1,10 @@
-"""Figures of a gait specification: the paper's Fig. 3 (polar phase intervals) and Fig. 4
-(expected phase coefficients of each foot over the cycle, hybrid phases shaded). Headless."""
+"""Figures: of a gait specification, the paper's Fig. 3 (polar phase intervals) and Fig. 4
+(expected phase coefficients of each foot over the cycle, hybrid phases shaded); of a
+training run, its learning curve. Headless."""
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import matplotlib
@@ -110,6 +112,31 @@ def save_gait_figure(spec: GaitSpec, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig = plot_gait(spec)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def save_learning_curve(curve_csv: Path, path: Path) -> Path:
+    """Samples against mean episode reward and contact agreement, from a snapshot's CSV."""
+    with curve_csv.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+
+    def series(key: str) -> tuple[np.ndarray, np.ndarray]:
+        pairs = [(float(r["samples"]), float(r[key])) for r in rows if r.get(key)]
+        return tuple(np.array(x) for x in zip(*pairs, strict=True)) if pairs else ([], [])
+
+    fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
+    x, y = series("episode_reward_mean")
+    ax.plot(np.asarray(x) / 1e6, y, color="#2c6fbb", label="mean episode reward")
+    ax.set_xlabel("samples (millions)")
+    ax.set_ylabel("mean episode reward", color="#2c6fbb")
+    twin = ax.twinx()
+    x, y = series("contact_agreement")
+    twin.plot(np.asarray(x) / 1e6, y, color="#d9534f", label="contact agreement")
+    twin.set_ylim(0.0, 1.0)
+    twin.set_ylabel("contact agreement", color="#d9534f")
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

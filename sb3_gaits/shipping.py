@@ -18,7 +18,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import shutil
 from dataclasses import dataclass
@@ -27,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from sb3_gaits.bar import get_bar, verdict_table
+from sb3_gaits.plotting import save_learning_curve
 from sb3_gaits.zoo import ALGO, REPO_ROOT, TRAINED_AGENTS, checkpoint_stats_path, gait_env_id
 
 DOCS_AGENTS = REPO_ROOT / "docs" / "agents"
@@ -71,33 +71,6 @@ def export_agent(checkpoint: Path, env_id: str, dest_root: Path, run_meta: Path 
         if found:
             shutil.copy2(found[0] / meta, run / env_id / meta)
     return run / f"{env_id}.zip"
-
-
-def save_learning_curve(curve_csv: Path, path: Path) -> Path:
-    """Samples against mean episode reward and contact agreement, from a snapshot's CSV."""
-    from sb3_gaits.plotting import plt
-
-    with curve_csv.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-
-    def series(key: str) -> tuple[np.ndarray, np.ndarray]:
-        pairs = [(float(r["samples"]), float(r[key])) for r in rows if r.get(key)]
-        return tuple(np.array(x) for x in zip(*pairs, strict=True)) if pairs else ([], [])
-
-    fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
-    x, y = series("episode_reward_mean")
-    ax.plot(np.asarray(x) / 1e6, y, color="#2c6fbb", label="mean episode reward")
-    ax.set_xlabel("samples (millions)")
-    ax.set_ylabel("mean episode reward", color="#2c6fbb")
-    twin = ax.twinx()
-    x, y = series("contact_agreement")
-    twin.plot(np.asarray(x) / 1e6, y, color="#d9534f", label="contact agreement")
-    twin.set_ylim(0.0, 1.0)
-    twin.set_ylabel("contact agreement", color="#d9534f")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def save_gif(

@@ -4,8 +4,8 @@ Copies the newest checkpoint of an rl-zoo run folder (``rl_model_<N>_steps.zip``
 ``VecNormalize`` statistics saved beside it, see :mod:`sb3_gaits.zoo`), its ``args.yml`` and
 ``config.yml``, and writes ``learning_curve.csv``: per 50,000 samples, the mean episode reward
 and length from the Monitor files and, when TensorBoard logs are given, the mean of the gait
-scalars logged in that span. ``python -m sb3_gaits.train ... -i DEST/rl_model_<N>_steps.zip``
-resumes from it.
+scalars logged in that span (drawn in ``learning_curve.png``).
+``python -m sb3_gaits.train ... -i DEST/rl_model_<N>_steps.zip`` resumes from it.
 
 A run resumed from an earlier snapshot is snapshotted with ``--offset N`` (the samples before
 it): the curve already in ``DEST`` keeps its rows up to N, and the new run's rows follow, so
@@ -121,4 +121,7 @@ def snapshot(
         writer = csv.DictWriter(f, fieldnames=fields, restval="")
         writer.writeheader()
         writer.writerows(rows)
+    from sb3_gaits.plotting import save_learning_curve
+
+    save_learning_curve(curve, dest / "learning_curve.png")
     return dest / checkpoint.name

@@ -283,6 +283,7 @@ def test_snapshot_is_resumable(trained, tmp_path):
     assert (dest / "args.yml").is_file() and (dest / "config.yml").is_file()
     rows = list(csv.DictReader((dest / "learning_curve.csv").open()))
     assert rows and rows[0]["samples"] == "50000" and rows[0]["episode_length_mean"]
+    assert (dest / "learning_curve.png").stat().st_size > 5_000
     cli_main(
         [
             "train",
