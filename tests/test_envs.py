@@ -261,6 +261,35 @@ def test_multi_gait_samples_gaits_and_observes_them():
     assert {0.0, 0.5} <= offsets and len(offsets) > 3
 
 
+def test_human_rendering_syncs_a_passive_viewer_at_reset_and_every_step(monkeypatch):
+    # No display here: a stand-in for mujoco.viewer.launch_passive records what the env asks.
+    from mujoco import viewer
+
+    class FakeViewer:
+        def __init__(self, model, data):
+            self.model, self.data, self.syncs, self.closed = model, data, 0, False
+
+        def sync(self):
+            self.syncs += 1
+
+        def close(self):
+            self.closed = True
+
+    launched = []
+    monkeypatch.setattr(
+        viewer, "launch_passive", lambda m, d: launched.append(FakeViewer(m, d)) or launched[-1]
+    )
+    env = gym.make("CassieGait-v0", render_mode="human")
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    base = env.unwrapped
+    assert len(launched) == 1 and launched[0].model is base.model and launched[0].data is base.data
+    assert launched[0].syncs == 1 + 3  # the reset and every step
+    env.close()
+    assert launched[0].closed
+
+
 def test_rgb_array_rendering():
     env = gym.make("CassieGait-v0", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)

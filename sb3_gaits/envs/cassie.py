@@ -348,6 +348,8 @@ class CassieEnv(gym.Env):
         self._last_obs = self._observe()
         info = self._info(np.zeros(3), self._action, fell=False, physics_error=False)
         info["dynamics"] = sample.describe()
+        if self.render_mode == "human":
+            self.render()
         return self._last_obs.copy(), info
 
     def _sample_command(self, rng: np.random.Generator) -> NDArray[np.float64]:
