@@ -138,7 +138,9 @@ class CassieEnv(gym.Env):
 
     Zero: the reward is composed by the gait wrapper from what ``info`` reports each step:
     ``foot_force`` (2, 3) summed contact force on each foot, N, world frame;
-    ``foot_velocity`` (2, 3) linear velocity of each foot body, m/s; with
+    ``foot_velocity`` (2, 3) linear velocity of each foot body's center of mass, m/s (both
+    from sensors this env adds to the model: a contact sensor and a velocity sensor per foot,
+    read at the last physics step's forward pass, as contacts are); with
     ``measure_foot_position``, ``foot_position`` (2, 3) each foot relative to the pelvis in the
     heading frame; ``pelvis_velocity`` (3,) world;
     ``pelvis_orientation`` (4,); ``target_orientation`` (4,) (straight ahead);
