@@ -18,7 +18,7 @@
   - - gym_packages
     - - sb3_gaits
   - - hyperparams
-    - null
+    - learning_rate: 0.0003
   - - log_folder
     - logs
   - - log_interval
@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 301822554
+    - 3361382710
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_2000000_steps.zip
+    - logs/ppo_lstm/CassieWalk-v0_1/rl_model_2500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
