@@ -115,7 +115,7 @@ class FidelityBar:
 
     def met(self, rows: Sequence[dict]) -> bool:
         """Whether every criterion passes."""
-        return all(passed for _, passed, _ in self.check(rows))
+        return all_passed(self.check(rows))
 
 
 BARS: dict[str, FidelityBar] = {
@@ -132,6 +132,11 @@ def get_bar(gait: str) -> FidelityBar:
         raise ValueError(f"no fidelity bar for {gait!r}; bars exist for {sorted(BARS)}") from None
 
 
+def all_passed(verdicts: Sequence[tuple[str, bool, str]]) -> bool:
+    """Whether every verdict of :meth:`FidelityBar.check` is a pass."""
+    return all(passed for _, passed, _ in verdicts)
+
+
 def verdict_table(verdicts: Sequence[tuple[str, bool, str]]) -> str:
     """The verdicts as aligned text lines, ending with the overall result."""
     width = max(len(name) for name, _, _ in verdicts)
@@ -139,5 +144,5 @@ def verdict_table(verdicts: Sequence[tuple[str, bool, str]]) -> str:
         f"{name.ljust(width)}  {shown:>9s}  {'pass' if ok else 'FAIL'}"
         for name, ok, shown in verdicts
     ]
-    lines.append("bar met" if all(ok for _, ok, _ in verdicts) else "bar NOT met")
+    lines.append("bar met" if all_passed(verdicts) else "bar NOT met")
     return "\n".join(lines)

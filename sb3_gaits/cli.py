@@ -22,7 +22,7 @@ def _plot_gait(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from sb3_gaits.bar import get_bar, verdict_table
+    from sb3_gaits.bar import all_passed, get_bar, verdict_table
     from sb3_gaits.evaluation import evaluate_agent, result_json, save_force_figure
 
     try:
@@ -48,7 +48,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     if bar is not None:
         verdicts = bar.check(result.rows)
         print(verdict_table(verdicts), file=sys.stderr if args.json else sys.stdout)
-        return 0 if all(ok for _, ok, _ in verdicts) else 1
+        return 0 if all_passed(verdicts) else 1
     return 0
 
 

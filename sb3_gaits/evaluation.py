@@ -173,7 +173,7 @@ def _run_episode(model, env, seed: int, deterministic: bool) -> GaitRecord:
 
 
 def _summarize(spec: GaitSpec, vx: float, records: list[GaitRecord]) -> dict:
-    offset = (spec.theta_left - spec.theta_right) % 1.0
+    offset = spec.phase_offset
     duty = spec.duty_factor()
     metrics = [gait_fidelity(r, offset, duty) for r in records]
     row = {"gait": spec.name, "vx": vx, "episodes": len(records)}

@@ -192,13 +192,12 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
         """
         steps, n_seq = obs.shape[:2]
         actor_obs, actor_state = obs, lstm_states.pi
-        detached_mirror = None
+        in_batch, detached_mirror = mirrored_obs is not None and mirror_gradient, None
         if mirrored_obs is not None and not mirror_gradient:
             zero = th.zeros_like(actor_state[0])
             with th.no_grad():
                 detached_mirror = self.mean_actions(mirrored_obs, (zero, zero))
-            mirrored_obs = None
-        if mirrored_obs is not None:
+        if in_batch:
             zero = th.zeros_like(actor_state[0])
             actor_obs = th.cat([obs, mirrored_obs], dim=1)
             actor_state = (th.cat([actor_state[0], zero], 1), th.cat([actor_state[1], zero], 1))
@@ -215,7 +214,7 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
         )
         log_prob = distribution.log_prob(actions.reshape(steps * n_seq, -1))
         values = self.value_net(latent_vf)
-        mirrored_mean = mean_all[:, n_seq:] if mirrored_obs is not None else detached_mirror
+        mirrored_mean = mean_all[:, n_seq:] if in_batch else detached_mirror
         return values.view(steps, n_seq), log_prob.view(steps, n_seq), mean, mirrored_mean
 
     def mean_actions(self, obs: th.Tensor, lstm_states: tuple[th.Tensor, th.Tensor]) -> th.Tensor:
@@ -266,11 +265,6 @@ class LstmActor(nn.Module):
         self.action_net = copy.deepcopy(policy.action_net)
         self.register_buffer("log_std", policy.log_std.detach().clone())
         self.requires_grad_(False)
-
-    def initial_state(self, batch: int) -> tuple[th.Tensor, th.Tensor]:
-        """A zero (h, c) for ``batch`` envs."""
-        zero = th.zeros(self.lstm.num_layers, batch, self.lstm.hidden_size)
-        return zero, zero.clone()
 
     def step(
         self, obs: th.Tensor, lstm_state: tuple[th.Tensor, th.Tensor]

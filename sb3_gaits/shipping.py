@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sb3_gaits.bar import get_bar, verdict_table
+from sb3_gaits.bar import all_passed, get_bar, verdict_table
 from sb3_gaits.plotting import save_learning_curve
 from sb3_gaits.zoo import ALGO, REPO_ROOT, TRAINED_AGENTS, checkpoint_stats_path, gait_env_id
 
@@ -142,7 +142,7 @@ def ship(
         checkpoint, env_id=env_id, speeds=bar.speeds, episodes=episodes, steps=steps, seed=seed
     )
     verdicts = bar.check(result.rows)
-    met = all(ok for _, ok, _ in verdicts)
+    met = all_passed(verdicts)
     report = f"{result.table()}\n\n{verdict_table(verdicts)}\n"
     if not met and not force:
         raise ValueError(f"{checkpoint} does not meet the {gait} bar:\n{report}")

@@ -78,11 +78,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         super().__init__(env)
         self.contact_threshold = float(contact_threshold)
         self._reward_keys = [f"reward_{name}" for name in self.term_names]
-        self.gait = make_gait(gait)
-        self._omega = float(locomotion_weight(self.gait.swing_ratio))
-        self._duty = self.gait.duty_factor()
-        self._commanded_offset = (self.gait.theta_left - self.gait.theta_right) % 1.0
-        self._ratios = self.gait.ratios.ravel().astype(np.float32)
+        self._use_gait(make_gait(gait))
         self.weights = weights or RewardWeights()
         self.random_start_phase = bool(random_start_phase)
         self.phi = 0.0
@@ -105,10 +101,12 @@ class PeriodicGaitWrapper(gym.Wrapper):
                 f"this env observes {self._n_phases} phases per foot; gait {gait.name!r} has "
                 f"{gait.ratios.shape[1]}"
             )
+        self._use_gait(gait)
+
+    def _use_gait(self, gait: GaitSpec) -> None:
         self.gait = gait
         self._omega = float(locomotion_weight(gait.swing_ratio))
         self._duty = gait.duty_factor()
-        self._commanded_offset = (gait.theta_left - gait.theta_right) % 1.0
         self._ratios = gait.ratios.ravel().astype(np.float32)
 
     def _full_observation(self, robot_obs: NDArray) -> NDArray[np.float32]:
@@ -150,7 +148,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         force = info["foot_force"]
         info["foot_contact"] = np.einsum("ij,ij->i", force, force) > self.contact_threshold**2
         info["expected_stance"] = self.gait.expected_stance(self.phi)
-        info["commanded_offset"] = self._commanded_offset
+        info["commanded_offset"] = self.gait.phase_offset
         info["commanded_duty"] = self._duty.copy()
         # The reward is for the cycle time the step was taken at; then the clock moves on.
         self.phi = (self.phi + info["dt"] / self.gait.period) % 1.0

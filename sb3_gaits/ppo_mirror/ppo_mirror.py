@@ -352,12 +352,11 @@ class MirrorRecurrentPPO(RecurrentPPO):
         self.policy.set_training_mode(False)
         buffer.reset()
         callback.on_rollout_start()
-        normalize = vec_normalize is not None and vec_normalize.norm_obs
         normalizer = (
             ObservationNormalizer.from_running_stats(
                 vec_normalize.obs_rms, vec_normalize.clip_obs, vec_normalize.epsilon
             )
-            if normalize
+            if vec_normalize is not None and vec_normalize.norm_obs
             else None
         )
         actor_state = tuple(x.cpu().numpy() for x in self._last_lstm_states.pi)
@@ -382,11 +381,10 @@ class MirrorRecurrentPPO(RecurrentPPO):
             buffer.cell_states_pi[segment.state_steps, :, i] = segment.state_c
         rewards = np.stack([s.rewards for s in segments], axis=1)
         dones = np.stack([s.dones for s in segments], axis=1)
-        if vec_normalize is not None and vec_normalize.training and normalize:
-            raw = np.concatenate([s.raw_next_observations for s in segments])
-            vec_normalize.obs_rms.update(raw)
         next_obs = np.stack([s.raw_next_observations for s in segments], axis=1)
         if normalizer is not None:
+            if vec_normalize.training:
+                vec_normalize.obs_rms.update(next_obs.reshape(-1, next_obs.shape[-1]))
             next_obs = normalizer(next_obs)
         truncations: list[tuple[int, int, np.ndarray]] = []
         for step in range(n_rollout_steps):
@@ -402,7 +400,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
                 if vec_normalize.training:
                     vec_normalize._update_reward(step_rewards)
                 step_rewards = vec_normalize.normalize_reward(step_rewards)
-                vec_normalize.returns[dones[step]] = 0
+                vec_normalize.returns[step_dones] = 0
             buffer.rewards[step] = step_rewards
             self.num_timesteps += n_envs
             callback.update_locals(

@@ -163,6 +163,11 @@ class GaitSpec:
         """Cycle offsets (theta_left, theta_right)."""
         return np.array([self.theta_left, self.theta_right])
 
+    @property
+    def phase_offset(self) -> float:
+        """(theta_left - theta_right) mod 1: how far the left foot's cycle leads the right's."""
+        return (self.theta_left - self.theta_right) % 1.0
+
     def clock(self, phi: ArrayLike) -> NDArray[np.float64]:
         """The paper's clock inputs sin(2*pi*(phi + theta_foot)), shape (..., 2)."""
         phi = np.asarray(phi, dtype=np.float64)[..., None]

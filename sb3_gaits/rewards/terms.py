@@ -177,18 +177,15 @@ def step_measurements(
 
 @functools.lru_cache(maxsize=256)
 def _rates(omega: float) -> tuple[float, ...]:
-    rates = np.array(
-        [
-            FORCE_RATE * omega,
-            FORCE_RATE * omega,
-            SPEED_RATE * omega,
-            SPEED_RATE * omega,
-            VELOCITY_ERROR_RATE * omega,
-            VELOCITY_ERROR_RATE * omega,
-            ORIENTATION_RATE,
-            ACTION_DIFF_RATE,
-            TORQUE_RATE,
-            PELVIS_ACC_RATE,
-        ]
+    return (
+        FORCE_RATE * omega,
+        FORCE_RATE * omega,
+        SPEED_RATE * omega,
+        SPEED_RATE * omega,
+        VELOCITY_ERROR_RATE * omega,
+        VELOCITY_ERROR_RATE * omega,
+        ORIENTATION_RATE,
+        ACTION_DIFF_RATE,
+        TORQUE_RATE,
+        PELVIS_ACC_RATE,
     )
-    return tuple(rates.tolist())
