@@ -22,3 +22,18 @@ TINY_TRAINING = [
     "trajectories_per_batch:4",
     "policy_kwargs:dict(lstm_hidden_size=16)",
 ]
+
+
+def tiny_train_args(env_id: str, n_samples: int, folder, *extra: str) -> list[str]:
+    """``sb3-gaits train`` arguments of a seconds-long run of ``env_id`` into ``folder``."""
+    return [
+        "train",
+        "--env",
+        env_id,
+        "-n",
+        str(n_samples),
+        "-f",
+        str(folder),
+        *extra,
+        *TINY_TRAINING,
+    ]

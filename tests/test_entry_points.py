@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import TINY_TRAINING
+from conftest import tiny_train_args
 
 from sb3_gaits.cli import main as cli_main
 from sb3_gaits.fidelity import circular_mean, touchdown_phases
@@ -22,13 +22,9 @@ pytestmark = pytest.mark.skipif(
 def trained(tmp_path_factory):
     folder = tmp_path_factory.mktemp("logs")
     cli_main(
-        [
-            "train",
-            "--env",
+        tiny_train_args(
             "CassieWalk-v0",
-            "-n",
-            "256",
-            "-f",
+            256,
             str(folder),
             "--seed",
             "3",
@@ -36,8 +32,7 @@ def trained(tmp_path_factory):
             "128",
             "-tb",
             str(folder / "tb"),
-            *TINY_TRAINING,
-        ]
+        )
     )
     run = folder / "ppo_lstm" / "CassieWalk-v0_1"
     return folder, run
@@ -68,20 +63,15 @@ def test_train_writes_the_zoo_layout_and_tensorboard(trained):
 def test_resume_continues_the_sample_count(trained, tmp_path):
     _, run = trained
     cli_main(
-        [
-            "train",
-            "--env",
+        tiny_train_args(
             "CassieWalk-v0",
-            "-n",
-            "128",
-            "-f",
+            128,
             str(tmp_path),
             "--save-freq",
             "128",
             "-i",
             str(run / "rl_model_128_steps.zip"),
-            *TINY_TRAINING,
-        ]
+        )
     )
     resumed = tmp_path / "ppo_lstm" / "CassieWalk-v0_1"
     assert (resumed / "rl_model_256_steps.zip").is_file()  # 128 loaded + 128 more
@@ -97,39 +87,15 @@ def test_resume_from_a_corrupt_checkpoint_says_so(trained, tmp_path):
     corrupt = tmp_path / "rl_model_128_steps.zip"
     corrupt.write_bytes((run / "rl_model_128_steps.zip").read_bytes()[:3000])
     with pytest.raises(ValueError, match="cannot resume from"):
-        cli_main(
-            [
-                "train",
-                "--env",
-                "CassieWalk-v0",
-                "-n",
-                "64",
-                "-f",
-                str(tmp_path / "logs"),
-                "-i",
-                str(corrupt),
-                *TINY_TRAINING,
-            ]
-        )
+        cli_main(tiny_train_args("CassieWalk-v0", 64, str(tmp_path / "logs"), "-i", str(corrupt)))
 
 
 @pytest.mark.parametrize("vec_env", ["subproc", "actor-workers"])
 def test_train_with_gait_kwargs_and_subprocesses(tmp_path, vec_env):
     cli_main(
-        [
-            "train",
-            "--env",
-            "CassieGait-v0",
-            "--env-kwargs",
-            "gait:'skip'",
-            "-n",
-            "128",
-            "-f",
-            str(tmp_path),
-            "--vec-env",
-            vec_env,
-            *TINY_TRAINING,
-        ]
+        tiny_train_args(
+            "CassieGait-v0", 128, str(tmp_path), "--env-kwargs", "gait:'skip'", "--vec-env", vec_env
+        )
     )
     run = tmp_path / "ppo_lstm" / "CassieGait-v0_1"
     assert (run / "CassieGait-v0.zip").is_file()
@@ -285,18 +251,9 @@ def test_snapshot_is_resumable(trained, tmp_path):
     assert rows and rows[0]["samples"] == "50000" and rows[0]["episode_length_mean"]
     assert (dest / "learning_curve.png").stat().st_size > 5_000
     cli_main(
-        [
-            "train",
-            "--env",
-            "CassieWalk-v0",
-            "-n",
-            "128",
-            "-f",
-            str(tmp_path / "logs"),
-            "-i",
-            str(dest / "rl_model_256_steps.zip"),
-            *TINY_TRAINING,
-        ]
+        tiny_train_args(
+            "CassieWalk-v0", 128, str(tmp_path / "logs"), "-i", str(dest / "rl_model_256_steps.zip")
+        )
     )
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 

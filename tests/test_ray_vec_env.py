@@ -7,7 +7,7 @@ import cloudpickle
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import TINY_TRAINING
+from conftest import TINY_TRAINING, tiny_train_args
 
 ray = pytest.importorskip("ray")
 
@@ -184,13 +184,9 @@ def test_train_with_vec_env_ray(tmp_path):
     from sb3_gaits.cli import main as cli_main
 
     cli_main(
-        [
-            "train",
-            "--env",
+        tiny_train_args(
             "CassieWalk-v0",
-            "-n",
-            "128",
-            "-f",
+            128,
             str(tmp_path),
             "--vec-env",
             "ray",
@@ -198,8 +194,7 @@ def test_train_with_vec_env_ray(tmp_path):
             "2",
             "--eval-freq",
             "-1",
-            *TINY_TRAINING,
-        ]
+        )
     )
     assert (tmp_path / "ppo_lstm" / "CassieWalk-v0_1" / "CassieWalk-v0.zip").is_file()
     assert ray.is_initialized()  # it used the running instance and left it running
