@@ -28,10 +28,15 @@ def load_cassie_spec(entry: str = "scene") -> mujoco.MjSpec:
     """
     import mujoco_menagerie
 
+    robot = mujoco_menagerie.get(CASSIE)
+    # Checked here, before the package fetches anything: offline, a typo would otherwise
+    # surface as a failed download.
+    if entry not in robot.entry_names:
+        raise ValueError(
+            f"unknown Cassie entry point {entry!r}; choose from {', '.join(robot.entry_names)}"
+        )
     try:
-        return mujoco_menagerie.get(CASSIE).spec(entry)
-    except mujoco_menagerie.UnknownEntryPointError as err:
-        raise ValueError(str(err)) from err
+        return robot.spec(entry)
     except mujoco_menagerie.MenagerieError as err:
         root = os.environ.get("MENAGERIE_ROOT")
         where = (
