@@ -9,6 +9,8 @@ Prints, from one run on this machine:
   same model replaying the very states the env visited (interleaved with the env steps), i.e.
   mj_step's rate divided by the physics steps per action, and the same from a standing pose;
 - the ratio of the two;
+- the env's own physics on the same states (sensors only in the last physics step of an
+  action, as the env runs them), to split the gap into physics saved and Python spent;
 - DummyVecEnv with one env, and SubprocVecEnv totals with 1, 2 and 4 workers.
 """
 
@@ -28,10 +30,13 @@ import sb3_gaits  # noqa: F401  (registers the ids)
 def env_and_limit_rates(env_id: str, n_steps: int, seed: int = 0, **kwargs):
     """Env steps per second, and the physics limit on the very states the env visits.
 
-    Each env step is followed by a replay of the state it started from in a second MjData of
-    the same model: ``mj_step(nstep=frame_skip)`` alone, timed. Interleaving the two makes
-    them see the same machine conditions (these machines drift by tens of percent between
-    runs a minute apart).
+    Each env step is followed by two replays of the state it started from (all of MjData,
+    the solver's warm start included) in a second MjData of the same model, each timed:
+    plain ``mj_step(nstep=frame_skip)`` (the physics limit), and the env's own physics
+    (sensors in the last physics step only). Interleaving them makes all three see the same
+    machine conditions (these machines drift by tens of percent between runs a minute apart).
+
+    :return: env steps/s, limit actions/s, own-physics actions/s, and the env's base.
     """
     env = gym.make(env_id, **kwargs)
     base = env.unwrapped
@@ -40,23 +45,43 @@ def env_and_limit_rates(env_id: str, n_steps: int, seed: int = 0, **kwargs):
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-0.1, 0.1, (n_steps, env.action_space.shape[0]))
     env.reset(seed=seed)
-    env_time = physics_time = 0.0
+    env_time = physics_time = own_physics_time = 0.0
+    start_state = mujoco.MjData(m)
     for a in actions:
         d = base.data
-        replay.qpos[:], replay.qvel[:] = d.qpos, d.qvel
+        mujoco.mj_copyData(start_state, m, d)
         start = time.perf_counter()
         _, _, terminated, truncated, _ = env.step(a)
         env_time += time.perf_counter() - start
-        replay.ctrl[:] = d.ctrl  # the targets this step used; the gains are in the model
-        mujoco.mj_forward(m, replay)
-        start = time.perf_counter()
-        mujoco.mj_step(m, replay, nstep=base.frame_skip)
-        physics_time += time.perf_counter() - start
+        for own in (False, True):
+            mujoco.mj_copyData(replay, m, start_state)
+            replay.ctrl[:] = d.ctrl  # the targets this step used; the gains are in the model
+            mujoco.mj_forward(m, replay)
+            start = time.perf_counter()
+            if own:
+                simulate(base, replay)
+            else:
+                mujoco.mj_step(m, replay, nstep=base.frame_skip)
+            elapsed = time.perf_counter() - start
+            if own:
+                own_physics_time += elapsed
+            else:
+                physics_time += elapsed
         if terminated or truncated:
             start = time.perf_counter()
             env.reset()
             env_time += time.perf_counter() - start
-    return n_steps / env_time, n_steps / physics_time, base
+    return n_steps / env_time, n_steps / physics_time, n_steps / own_physics_time, base
+
+
+def simulate(base, data) -> None:
+    """The env's own physics of one action (``CassieEnv._simulate``) on another MjData."""
+    own = base.data
+    base.data = data
+    try:
+        base._simulate(base.frame_skip)
+    finally:
+        base.data = own
 
 
 def standing_rate(base, seconds: float = 3.0):
@@ -98,12 +123,13 @@ def main():
         ("2 kHz physics (default)", {}),
         ("1 kHz physics", {"physics_dt": "1kHz"}),
     ]:
-        rate, limit, base = env_and_limit_rates("CassieGait-v0", args.steps, **kwargs)
+        rate, limit, own, base = env_and_limit_rates("CassieGait-v0", args.steps, **kwargs)
         stand = standing_rate(base) / base.nominal_frame_skip
         print(
             f"{label}: env {rate:7.1f} steps/s | physics limit on the same states "
-            f"{limit:7.1f} actions/s (ratio {rate / limit:.3f}) | standing-pose limit "
-            f"{stand:7.1f} actions/s (ratio {rate / stand:.3f})"
+            f"{limit:7.1f} actions/s (ratio {rate / limit:.3f}) | the env's own physics "
+            f"{own:7.1f} actions/s (env/own {rate / own:.3f}, own/limit {own / limit:.3f}) | "
+            f"standing-pose limit {stand:7.1f} actions/s (ratio {rate / stand:.3f})"
         )
     print(f"DummyVecEnv x1:   {vec_env_rate(1, args.subproc_steps, False):7.1f} steps/s")
     for n in (1, 2, 4):

@@ -458,3 +458,25 @@ def test_foot_velocities_are_the_feet_centers_of_mass():
             mujoco.mj_objectVelocity(base.model, base.data, mujoco.mjtObj.mjOBJ_BODY, body, res, 0)
             np.testing.assert_allclose(base.foot_velocities()[foot], res[3:], atol=1e-9)
     assert np.abs(base.foot_velocities()).max() > 0.01  # the feet did move
+
+
+def test_skipping_sensors_in_substeps_leaves_trajectory_and_readings_unchanged():
+    # The env evaluates MuJoCo's sensors only in the last physics step of an action; a replay
+    # with plain mj_step(nstep=frame_skip) (sensors every step) must agree bit for bit.
+    env = gym.make("CassieGait-v0", min_pelvis_height=-1.0, max_tilt=10.0)
+    env.reset(seed=2)
+    base = env.unwrapped
+    m, d = base.model, base.data
+    flags = m.opt.disableflags
+    replay = mujoco.MjData(m)
+    rng = np.random.default_rng(2)
+    for _ in range(30):
+        mujoco.mj_copyData(replay, m, d)
+        env.step(rng.uniform(-0.5, 0.5, 30))
+        assert m.opt.disableflags == flags  # restored after every action
+        replay.ctrl[:] = d.ctrl  # the gains the step set live in the model
+        mujoco.mj_step(m, replay, nstep=base.frame_skip)
+        np.testing.assert_array_equal(d.qpos, replay.qpos)
+        np.testing.assert_array_equal(d.qvel, replay.qvel)
+        np.testing.assert_array_equal(d.sensordata, replay.sensordata)
+    assert np.abs(base.foot_forces()).max() > 1.0  # the readings compared were real contacts

@@ -108,6 +108,9 @@ def _with_foot_sensors(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     return spec
 
 
+_SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+
 class CassieEnv(gym.Env):
     """Menagerie's Cassie with PD control at the physics rate and a policy at 40 Hz.
 
@@ -123,7 +126,8 @@ class CassieEnv(gym.Env):
 
     A zero action holds the neutral pose with neutral gains. PD runs inside MuJoCo at the
     physics rate (general actuators whose gain and bias are set once per policy step), so a
-    step is one ``mj_step(..., nstep=frame_skip)`` call; joint torque is
+    step is ``frame_skip`` physics steps in two ``mj_step`` calls (sensors only in the last,
+    see ``_simulate``); joint torque is
     ``P (target - q) - D qdot``, clipped at each motor's torque limit through its gear ratio.
     A non-finite action or one of the wrong shape raises ``ValueError`` before anything is
     simulated.
@@ -373,7 +377,7 @@ class CassieEnv(gym.Env):
             scale = 1.0 + GAIN_SCALE * action[10:30]
             self._set_gains(scale[:10], scale[10:])
         self._warnings[:] = 0
-        mujoco.mj_step(self.model, d, nstep=self.frame_skip)
+        self._simulate(self.frame_skip)
 
         # MuJoCo warns (and resets the state) on non-finite or huge (> 1e10) values, so the
         # sums are finite unless something slipped past it.
@@ -394,6 +398,26 @@ class CassieEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), 0.0, fell or physics_error, False, info
+
+    def _simulate(self, nstep: int) -> None:
+        """``mj_step(nstep)``, with MuJoCo's sensors evaluated only in the last physics step.
+
+        Only the last step's sensors are read (the foot sensors; the observation gathers qpos
+        and qvel). Evaluating all of them in every physics step costs 5-10% of the physics
+        (the model's pelvis accelerometer runs ``mj_rnePostConstraint`` each time), and
+        sensors never feed back into the dynamics, so the trajectory is the same bit for bit
+        (tested against plain ``mj_step``).
+        """
+        m, d = self.model, self.data
+        if nstep > 1:
+            opt = m.opt
+            flags = opt.disableflags
+            opt.disableflags = flags | _SENSORS_OFF
+            try:
+                mujoco.mj_step(m, d, nstep=nstep - 1)
+            finally:
+                opt.disableflags = flags
+        mujoco.mj_step(m, d)
 
     def _check_action(self, action) -> NDArray[np.float64]:
         action = np.asarray(action, dtype=np.float64)
