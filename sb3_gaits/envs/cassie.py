@@ -380,9 +380,9 @@ class CassieEnv(gym.Env):
         self._simulate(self.frame_skip)
 
         # MuJoCo warns (and resets the state) on non-finite or huge (> 1e10) values, so the
-        # sums are finite unless something slipped past it.
+        # squared norms are finite unless something slipped past it.
         qpos, qvel = d.qpos, d.qvel
-        physics_error = bool(self._warnings.any()) or not math.isfinite(qpos.sum() + qvel.sum())
+        physics_error = bool(self._warnings.sum()) or not math.isfinite(qpos @ qpos + qvel @ qvel)
         dt = self.frame_skip * self.model.opt.timestep
         if physics_error:
             acceleration = np.zeros(3)

@@ -139,14 +139,15 @@ class PeriodicGaitWrapper(gym.Wrapper):
         else:
             w, q = self.weighted_terms(info)
             values, beta = (w * q).tolist(), self.weights.beta
-        for key, value in zip(self._reward_keys, values, strict=True):
-            info[key] = value
+        info.update(zip(self._reward_keys, values, strict=True))
         info["reward_bias"] = beta
         reward = beta + sum(values)
         info["phi"] = self.phi
         # For gait-fidelity metrics: measured contact against the commanded schedule.
-        force = info["foot_force"]
-        info["foot_contact"] = np.einsum("ij,ij->i", force, force) > self.contact_threshold**2
+        threshold = self.contact_threshold**2
+        info["foot_contact"] = np.array(
+            [x * x + y * y + z * z > threshold for x, y, z in info["foot_force"].tolist()]
+        )
         info["expected_stance"] = self.gait.expected_stance(self.phi)
         info["commanded_offset"] = self.gait.phase_offset
         info["commanded_duty"] = self._duty.copy()
