@@ -42,6 +42,22 @@ def _experiment_manager_class():
             if self.default_vec_env_cls is not None:  # see use_vec_env
                 self.vec_env_kwargs = dict(self.extra_vec_env_kwargs)
 
+        def read_hyperparameters(self):
+            # Stock rl-zoo replaces a config's env_kwargs with --env-kwargs as a whole (and
+            # leaves the eval env without the config's); here --env-kwargs adds to them, so
+            # `--env-kwargs gait:"'skip'"` keeps the config's reward settings.
+            cli_kwargs, self.env_kwargs = self.env_kwargs, {}
+            try:
+                hyperparams, saved = super().read_hyperparameters()
+            finally:
+                self.env_kwargs = cli_kwargs
+            if "env_kwargs" in hyperparams:
+                merged = {**hyperparams["env_kwargs"], **cli_kwargs}
+                hyperparams["env_kwargs"] = saved["env_kwargs"] = merged
+                if self._eval_env_kwargs_args is None:
+                    self.eval_env_kwargs = merged
+            return hyperparams, saved
+
         def create_callbacks(self) -> None:
             super().create_callbacks()
             for callback in self.callbacks:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from conftest import tiny_train_args
 
 from sb3_gaits.cli import main as cli_main
@@ -99,6 +100,9 @@ def test_train_with_gait_kwargs_and_subprocesses(tmp_path, vec_env):
     )
     run = tmp_path / "ppo_lstm" / "CassieGait-v0_1"
     assert (run / "CassieGait-v0.zip").is_file()
+    # --env-kwargs added to the conf file's env_kwargs instead of replacing them.
+    config = dict(yaml.unsafe_load((run / "CassieGait-v0" / "config.yml").read_text()))
+    assert config["env_kwargs"] == {"foot_force_scale": 100.0, "gait": "skip"}
     # The workers' Monitor files recorded the finished training episodes.
     episodes = [line for f in run.glob("*.monitor.csv") for line in f.read_text().splitlines()[2:]]
     assert episodes

@@ -480,3 +480,30 @@ def test_skipping_sensors_in_substeps_leaves_trajectory_and_readings_unchanged()
         np.testing.assert_array_equal(d.qvel, replay.qvel)
         np.testing.assert_array_equal(d.sensordata, replay.sensordata)
     assert np.abs(base.foot_forces()).max() > 1.0  # the readings compared were real contacts
+
+
+@pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
+def test_foot_force_scale_sets_the_force_kernel(env_id):
+    from sb3_gaits.rewards import component_weights, omega, q_foot_force
+
+    env = gym.make(env_id, foot_force_scale=100.0)
+    env.reset(seed=4)
+    rng = np.random.default_rng(4)
+    loaded = 0
+    for _ in range(20):
+        gait, phi = env.get_wrapper_attr("gait"), env.get_wrapper_attr("phi")
+        _, _, terminated, truncated, info = env.step(rng.uniform(-0.2, 0.2, 30))
+        if terminated or truncated:
+            break
+        w = component_weights(gait.expected_coefficients(phi))
+        q = q_foot_force(info["foot_force"], omega(gait.swing_ratio), 100.0)
+        assert info["reward_foot_force_left"] == pytest.approx(w[0] * q[0], abs=1e-12)
+        assert info["reward_foot_force_right"] == pytest.approx(w[1] * q[1], abs=1e-12)
+        loaded += bool(0.05 < q.max() < 0.999)  # in the kernel's slope, not saturated
+    assert loaded > 5
+
+
+@pytest.mark.parametrize("scale", [0.0, -5.0, float("nan"), float("inf")])
+def test_bad_foot_force_scale_is_refused(scale):
+    with pytest.raises(ValueError, match="foot_force_scale"):
+        gym.make("CassieGait-v0", foot_force_scale=scale)

@@ -24,6 +24,10 @@ from sb3_gaits.rewards import (
 def test_kernels_match_appendix_table():
     assert q_foot_force([0.0, 0.0, 10.0]) == pytest.approx(1 - np.exp(-1.0))
     assert q_foot_force([3.0, 4.0, 0.0], omega=0.5) == pytest.approx(1 - np.exp(-0.125))
+    # A force scale s gives 1 - exp(-(|f| / s)^2); the default is the Appendix's 10 N.
+    assert q_foot_force([0.0, 60.0, 80.0], scale=100.0) == pytest.approx(1 - np.exp(-1.0))
+    assert q_foot_force([0.0, 0.0, 150.0]) > 1 - 1e-12  # saturated at a share of the weight
+    assert q_foot_force([0.0, 0.0, 150.0], scale=100.0) == pytest.approx(1 - np.exp(-2.25))
     assert q_foot_speed([0.0, 0.5, 0.0]) == pytest.approx(1 - np.exp(-0.5))
     assert q_speed_error(1.0, 0.75) == pytest.approx(1 - np.exp(-0.5))
     assert q_orientation([1, 0, 0, 0], [1, 0, 0, 0]) == pytest.approx(0.0)
@@ -137,8 +141,8 @@ def test_step_measurements_match_the_per_term_kernels():
     from sb3_gaits.rewards import step_measurements
 
     rng = np.random.default_rng(3)
-    for omega_value in (1.0, 0.3):
-        force, vel = rng.normal(size=(2, 3)) * 15, rng.normal(size=(2, 3))
+    for omega_value, force_scale in ((1.0, 10.0), (0.3, 10.0), (1.0, 100.0)):
+        force, vel = rng.normal(size=(2, 3)) * force_scale * 1.5, rng.normal(size=(2, 3))
         command, pelvis_vel = rng.normal(size=2), rng.normal(size=3)
         quat = rng.normal(size=4)
         quat /= np.linalg.norm(quat)
@@ -158,9 +162,10 @@ def test_step_measurements_match_the_per_term_kernels():
             ang,
             acc,
             omega_value,
+            force_scale,
         )
         expected = [
-            *q_foot_force(force, omega_value),
+            *q_foot_force(force, omega_value, force_scale),
             *q_foot_speed(vel, omega_value),
             q_speed_error(command[0], pelvis_vel[0], omega_value),
             q_speed_error(command[1], pelvis_vel[1], omega_value),

@@ -8,12 +8,14 @@ from sb3_gaits.envs.cassie import CassieEnv
 from sb3_gaits.envs.gait_wrapper import PeriodicGaitWrapper
 from sb3_gaits.envs.multi_gait import MultiGaitWrapper
 from sb3_gaits.rewards import GaitSpec, RewardWeights, make_gait
+from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE
 
 
 def make_cassie_gait_env(
     gait: str | GaitSpec = "walk",
     weights: RewardWeights | None = None,
     random_start_phase: bool = True,
+    foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     **cassie_kwargs: Any,
 ) -> PeriodicGaitWrapper:
     """:class:`CassieEnv` under :class:`PeriodicGaitWrapper` (``CassieGait-v0``).
@@ -21,26 +23,40 @@ def make_cassie_gait_env(
     :param gait: preset name or :class:`GaitSpec`.
     :param weights: reward group weights.
     :param random_start_phase: start episodes at a random cycle time.
+    :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments (``dynamics_randomization``,
         ``command``, ``reset_noise_scale``, ``render_mode``, ``physics_dt``, ...).
     """
     spec = make_gait(gait)
     if spec.swing_ratio == 0.0 and cassie_kwargs.get("command") is None:
         cassie_kwargs["command"] = (0.0, 0.0)  # a standing gait is commanded to stay put
-    return PeriodicGaitWrapper(CassieEnv(**cassie_kwargs), spec, weights, random_start_phase)
+    return PeriodicGaitWrapper(
+        CassieEnv(**cassie_kwargs),
+        spec,
+        weights,
+        random_start_phase,
+        foot_force_scale=foot_force_scale,
+    )
 
 
 def make_cassie_multi_gait_env(
     weights: RewardWeights | None = None,
     multi_gait_kwargs: dict[str, Any] | None = None,
+    foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     **cassie_kwargs: Any,
 ) -> MultiGaitWrapper:
     """:class:`CassieEnv` under :class:`MultiGaitWrapper` (``CassieMultiGait-v0``).
 
     :param weights: reward group weights.
     :param multi_gait_kwargs: :class:`MultiGaitWrapper` arguments (sampling ranges, ...).
+    :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments.
     """
     # The transition penalties measure the distance between the feet.
     cassie_kwargs.setdefault("measure_foot_position", True)
-    return MultiGaitWrapper(CassieEnv(**cassie_kwargs), weights, **(multi_gait_kwargs or {}))
+    return MultiGaitWrapper(
+        CassieEnv(**cassie_kwargs),
+        weights,
+        foot_force_scale=foot_force_scale,
+        **(multi_gait_kwargs or {}),
+    )

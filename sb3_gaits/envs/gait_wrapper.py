@@ -30,6 +30,7 @@ from sb3_gaits.rewards import (
     step_measurements,
 )
 from sb3_gaits.rewards import omega as locomotion_weight
+from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE
 
 
 class PeriodicGaitWrapper(gym.Wrapper):
@@ -65,6 +66,10 @@ class PeriodicGaitWrapper(gym.Wrapper):
     :param random_start_phase: start each episode at a random cycle time.
     :param contact_threshold: contact force (N) above which ``info["foot_contact"]`` reports a
         foot as down (for the gait-fidelity metrics; the reward uses the force itself).
+    :param foot_force_scale: force (N) at which q_frc = 1 - exp(-(||f|| / scale)^2) reaches
+        1 - 1/e. The default, 10 N, is the Appendix's ||f||^2 / 100; the training configs use
+        100 N, because at 10 N a foot carrying any share of the robot's weight scores the same
+        (README, "Trained agents").
     """
 
     def __init__(
@@ -74,9 +79,15 @@ class PeriodicGaitWrapper(gym.Wrapper):
         weights: RewardWeights | None = None,
         random_start_phase: bool = True,
         contact_threshold: float = CONTACT_FORCE_THRESHOLD,
+        foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     ):
         super().__init__(env)
         self.contact_threshold = float(contact_threshold)
+        if not (math.isfinite(foot_force_scale) and foot_force_scale > 0):
+            raise ValueError(
+                f"foot_force_scale must be a positive number of newtons, got {foot_force_scale!r}"
+            )
+        self.foot_force_scale = float(foot_force_scale)
         self._reward_keys = [f"reward_{name}" for name in self.term_names]
         self._use_gait(make_gait(gait))
         self.weights = weights or RewardWeights()
@@ -185,6 +196,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
             info["pelvis_angular_velocity"],
             info["pelvis_acceleration"],
             self._omega,
+            self.foot_force_scale,
         )
 
     def weighted_terms(self, info: dict) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

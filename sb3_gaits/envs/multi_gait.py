@@ -19,6 +19,7 @@ from sb3_gaits.rewards import (
 )
 from sb3_gaits.rewards import omega as locomotion_weight
 from sb3_gaits.rewards.gait import DEFAULT_KAPPA
+from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE
 
 
 def foot_symmetry_error(foot_position: NDArray) -> float:
@@ -52,6 +53,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     :param period: cycle period, s.
     :param kappa: Von Mises concentration.
     :param random_start_phase: start each episode at a random cycle time.
+    :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
     """
 
     def __init__(
@@ -65,6 +67,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         period: float = 0.8,
         kappa: float = DEFAULT_KAPPA,
         random_start_phase: bool = True,
+        foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     ):
         self.swing_range = swing_range
         self.stand_swing_range = stand_swing_range
@@ -77,6 +80,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
             two_beat_gait(0.4, 0.0, 0.5, kappa=kappa, period=period),
             weights,
             random_start_phase,
+            foot_force_scale=foot_force_scale,
         )
 
     def sample_gait(self, rng: np.random.Generator):

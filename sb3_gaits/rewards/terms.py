@@ -18,7 +18,11 @@ Array = NDArray[np.float64]
 
 # Rates k of the kernels 1 - exp(-k x), Appendix table. One place, shared by the per-term
 # functions below and by the one-call :func:`step_measurements` the environments use.
-FORCE_RATE = 1.0 / 100.0  # times omega, on ||f||^2
+# Foot force, times omega, as a scale: the Appendix's ||f||^2 / 100 is (||f|| / 10 N)^2. At
+# Cassie's weight (~330 N; 100-200 N on a loaded foot) that kernel is flat (q_frc = 1 - e^-100),
+# so only a fully unloaded foot changes the reward; the training configs use a larger scale
+# (README, "Trained agents").
+PAPER_FOOT_FORCE_SCALE = 10.0  # N
 SPEED_RATE = 2.0  # times omega, on ||v||^2
 VELOCITY_ERROR_RATE = 2.0  # times omega, on |v_des - v|
 ORIENTATION_RATE = 3.0  # on 1 - (q . q_des)^2
@@ -39,13 +43,18 @@ def omega(swing_ratio: ArrayLike) -> Array:
     return 1.0 / (1.0 + np.exp(-50.0 * (np.asarray(swing_ratio, dtype=np.float64) - 0.15)))
 
 
-def q_foot_force(force: ArrayLike, omega: ArrayLike = 1.0) -> Array:
-    """q_frc = 1 - exp(-omega * ||raw_foot_frc||^2 / 100) (Appendix table), force in N.
+def q_foot_force(
+    force: ArrayLike, omega: ArrayLike = 1.0, scale: float = PAPER_FOOT_FORCE_SCALE
+) -> Array:
+    """q_frc = 1 - exp(-omega * (||raw_foot_frc|| / scale)^2), force in N.
+
+    The default scale, 10 N, is the Appendix table's ||raw_foot_frc||^2 / 100.
 
     :param force: contact force vector(s) of one foot, shape (..., 3).
     :param omega: locomotion weight, see :func:`omega`.
+    :param scale: force (N) at which q_frc reaches 1 - 1/e.
     """
-    return 1.0 - np.exp(-FORCE_RATE * np.asarray(omega) * _norm(force) ** 2)
+    return 1.0 - np.exp(-np.asarray(omega) * (_norm(force) / scale) ** 2)
 
 
 def q_foot_speed(velocity: ArrayLike, omega: ArrayLike = 1.0) -> Array:
@@ -129,6 +138,7 @@ def step_measurements(
     angular_velocity: NDArray,
     linear_acceleration: NDArray,
     omega: float = 1.0,
+    foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
 ) -> Array:
     """All Appendix measurements of one step, for one robot (not batched).
 
@@ -147,6 +157,7 @@ def step_measurements(
     :param angular_velocity: pelvis rotational velocity, rad/s.
     :param linear_acceleration: pelvis translational acceleration without gravity, m/s^2.
     :param omega: locomotion weight, see :func:`omega`.
+    :param foot_force_scale: force scale of q_frc, N (see :func:`q_foot_force`).
     :return: array of 10 q values: force left, force right, speed left, speed right, x speed,
         y speed, orientation, action difference, torque, pelvis acceleration.
     """
@@ -172,14 +183,20 @@ def step_measurements(
         math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) + math.sqrt(a0 * a0 + a1 * a1 + a2 * a2),
     )
     exp = math.exp
-    return np.array([1.0 - exp(-k * v) for k, v in zip(_rates(float(omega)), x, strict=True)])
+    return np.array(
+        [
+            1.0 - exp(-k * v)
+            for k, v in zip(_rates(float(omega), float(foot_force_scale)), x, strict=True)
+        ]
+    )
 
 
 @functools.lru_cache(maxsize=256)
-def _rates(omega: float) -> tuple[float, ...]:
+def _rates(omega: float, foot_force_scale: float) -> tuple[float, ...]:
+    force_rate = omega / foot_force_scale**2
     return (
-        FORCE_RATE * omega,
-        FORCE_RATE * omega,
+        force_rate,
+        force_rate,
         SPEED_RATE * omega,
         SPEED_RATE * omega,
         VELOCITY_ERROR_RATE * omega,
