@@ -69,6 +69,25 @@ def find_vecnormalize(agent: Path, env_id: str) -> Path | None:
     return None
 
 
+def training_env_kwargs(agent: Path, env_id: str) -> dict:
+    """The env keyword arguments ``agent`` was trained with, from the rl-zoo files beside it
+    (``config.yml``'s ``env_kwargs``, then ``args.yml``'s ``--env-kwargs`` on top); ``{}``
+    when there are none."""
+    import yaml
+
+    kwargs: dict = {}
+    for folder in (agent.parent / env_id, agent.parent):
+        for name in ("config.yml", "args.yml"):
+            path = folder / name
+            if path.is_file():
+                # rl-zoo writes these files as (key, value) pairs of an OrderedDict.
+                saved = dict(yaml.load(path.read_text(), Loader=yaml.UnsafeLoader))
+                kwargs.update(saved.get("env_kwargs") or {})
+        if kwargs:
+            break
+    return kwargs
+
+
 def resolve_agent(agent: str | Path, env_id: str | None) -> tuple[Path, str]:
     """Accept a model ``.zip`` or an rl-zoo run folder; return (zip path, env id)."""
     agent = Path(agent)
@@ -105,7 +124,9 @@ def evaluate_agent(
 
     :param agent: model ``.zip`` (or an rl-zoo run folder holding one).
     :param env_id: env id; default: the zip's name (rl-zoo names agents after their env).
-    :param gait: override the gait (for ``CassieGait-v0`` agents).
+    :param gait: override the gait (for ``CassieGait-v0`` agents); by default the env keyword
+        arguments the agent was trained with (rl-zoo's ``config.yml`` / ``args.yml`` beside
+        it) apply, the gait among them.
     :param speeds: commanded vx values, m/s (vy = 0).
     :param episodes: episodes per speed.
     :param steps: episode length in policy steps (400 = 10 s at 40 Hz).
@@ -122,10 +143,12 @@ def evaluate_agent(
     except Exception as err:  # a truncated or foreign file fails in many different ways
         raise ValueError(f"cannot load agent {agent}: {type(err).__name__}: {err}") from err
     stats = find_vecnormalize(agent, env_id)
+    trained_with = training_env_kwargs(agent, env_id)
     rows, records = [], {}
     spec = None
     for vx in speeds:
         kwargs = dict(
+            trained_with,  # its gait, physics rate, reward settings; the rest is ours
             command=(float(vx), 0.0),
             dynamics_randomization=dynamics_randomization,
             max_episode_steps=steps,

@@ -103,6 +103,11 @@ def test_train_with_gait_kwargs_and_subprocesses(tmp_path, vec_env):
     # --env-kwargs added to the conf file's env_kwargs instead of replacing them.
     config = dict(yaml.unsafe_load((run / "CassieGait-v0" / "config.yml").read_text()))
     assert config["env_kwargs"] == {"foot_force_scale": 100.0, "gait": "skip"}
+    # Evaluation runs the agent in the env it was trained in: the skip gait, not the default.
+    from sb3_gaits.evaluation import evaluate_agent
+
+    result = evaluate_agent(run / "CassieGait-v0.zip", speeds=(0.5,), episodes=1, steps=5)
+    assert result.gait.name == "skip" and result.rows[0]["gait"] == "skip"
     # The workers' Monitor files recorded the finished training episodes.
     episodes = [line for f in run.glob("*.monitor.csv") for line in f.read_text().splitlines()[2:]]
     assert episodes
