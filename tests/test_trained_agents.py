@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import sb3_gaits  # noqa: F401
-from sb3_gaits.evaluation import make_eval_env
+from sb3_gaits.evaluation import make_eval_env, training_env_kwargs
 from sb3_gaits.zoo import ALGO, TRAINED_AGENTS
 
 SHIPPED = sorted(TRAINED_AGENTS.glob(f"{ALGO}/*_1/*.zip"))
@@ -24,7 +24,11 @@ def test_shipped_agent_stays_up_for_400_steps(agent):
 
     env_id = agent.stem
     model = MirrorRecurrentPPO.load(agent, device="cpu")
-    kwargs = dict(command=COMMAND.get(env_id, (0.5, 0.0)), max_episode_steps=400)
+    kwargs = dict(
+        training_env_kwargs(agent, env_id),  # e.g. its physics rate
+        command=COMMAND.get(env_id, (0.5, 0.0)),
+        max_episode_steps=400,
+    )
     env = make_eval_env(env_id, kwargs, agent.parent / env_id / "vecnormalize.pkl")
     env.seed(0)
     obs, state, start = env.reset(), None, np.ones(1, dtype=bool)
