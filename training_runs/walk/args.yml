@@ -8,7 +8,7 @@
   - - env
     - CassieWalk-v0
   - - env_kwargs
-    - null
+    - physics_dt: 1kHz
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3361382710
+    - 2364120938
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieWalk-v0_1/rl_model_2500000_steps.zip
+    - logs/ppo_lstm/CassieWalk-v0_4/rl_model_7500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -7,6 +7,9 @@
     - 0.2
   - - ent_coef
     - 0.0
+  - - env_kwargs
+    - foot_force_scale: 100.0
+      physics_dt: 1kHz
   - - gae_lambda
     - 0.95
   - - gamma
