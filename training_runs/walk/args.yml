@@ -18,7 +18,7 @@
   - - gym_packages
     - - sb3_gaits
   - - hyperparams
-    - learning_rate: 0.0003
+    - learning_rate: 0.0001
   - - log_folder
     - logs
   - - log_interval
@@ -56,17 +56,17 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2364120938
+    - 3804925700
   - - storage
     - null
   - - study_name
     - null
   - - tensorboard_log
-    - logs/tb
+    - logs/tb_c
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieWalk-v0_4/rl_model_7500000_steps.zip
+    - training_runs/walk/rl_model_12500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -15,7 +15,7 @@
   - - gamma
     - 0.99
   - - learning_rate
-    - 0.0003
+    - 0.0001
   - - max_grad_norm
     - 0.5
   - - max_trajectory_length
