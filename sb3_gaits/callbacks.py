@@ -17,7 +17,8 @@ class GaitMonitorCallback(BaseCallback):
     - ``gait/reward_<name>``: per-step mean of every reward component (``info["reward_*"]``);
     - ``gait/fall_rate``: share of episodes that ended in a fall or a physics error;
     - ``gait/contact_agreement``, ``gait/duty_factor_error``, ``gait/phase_offset_error``,
-      ``gait/vx_error``: gait fidelity (:mod:`sb3_gaits.fidelity`) of the training episodes;
+      ``gait/vx_error``, ``gait/force_in_swing``, ``gait/force_in_stance``: gait fidelity
+      (:mod:`sb3_gaits.fidelity`) of the training episodes;
     - ``gait/samples_per_second``: environment samples per wall-clock second over the last
       rollout and update.
 
@@ -66,7 +67,13 @@ class GaitMonitorCallback(BaseCallback):
             episode["gait/contact_agreement"] = 0.5 * (
                 metrics["contact_agreement_left"] + metrics["contact_agreement_right"]
             )
-            for name in ("duty_factor_error", "phase_offset_error", "vx_error"):
+            for name in (
+                "duty_factor_error",
+                "phase_offset_error",
+                "vx_error",
+                "force_in_swing",
+                "force_in_stance",
+            ):
                 episode[f"gait/{name}"] = metrics[name]
         self._episodes.append(episode)
         self._sums[i] = defaultdict(float)

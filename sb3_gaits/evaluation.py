@@ -34,6 +34,8 @@ TABLE_COLUMNS = [
     ("phase_offset", "offset", "{:.3f}"),
     ("commanded_offset", "offset cmd", "{:.3f}"),
     ("flight_share", "flight", "{:.2f}"),
+    ("force_in_swing", "F swing N", "{:.0f}"),
+    ("force_in_stance", "F stance N", "{:.0f}"),
 ]
 
 

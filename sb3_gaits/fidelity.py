@@ -9,7 +9,11 @@ From per-step records of cycle time, measured foot contact and the commanded sch
   cycles, against the commanded (theta_left - theta_right) mod 1: each foot's touchdown cycle
   times are averaged on the circle and subtracted;
 - **flight share**: the share of complete cycles with at least one step where neither foot
-  is down.
+  is down;
+- **force in swing / in stance**: the mean contact force on a foot (N) over the steps its
+  schedule says swing, and over those it says stance. Contact agreement only moves once a
+  foot leaves the ground; these show the weight shift that comes before (a standing robot
+  carries the same load in both).
 
 Used by the TensorBoard callback on training episodes and by ``sb3-gaits evaluate``.
 """
@@ -99,6 +103,7 @@ def gait_fidelity(
         circular_mean(touchdown_phases(phi, contact[:, 1]))
         - circular_mean(touchdown_phases(phi, contact[:, 0]))
     ) % 1.0
+    force = np.asarray(record.foot_force, dtype=np.float64).reshape(-1, 2)
     cycles = complete_cycles(phi)
     flight = [bool(np.any(~contact[c].any(axis=1))) for c in cycles]
     return {
@@ -116,4 +121,11 @@ def gait_fidelity(
             circular_distance(offset, commanded_offset) if np.isfinite(offset) else float("nan")
         ),
         "flight_share": float(np.mean(flight)) if flight else float("nan"),
+        "force_in_swing": _mean_or_nan(force[~expected]),
+        "force_in_stance": _mean_or_nan(force[expected]),
     }
+
+
+def _mean_or_nan(x: NDArray) -> float:
+    # A schedule without swing (standing) has no swing steps to average.
+    return float(np.mean(x)) if x.size else float("nan")

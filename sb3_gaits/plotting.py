@@ -126,16 +126,28 @@ def save_learning_curve(curve_csv: Path, path: Path) -> Path:
         pairs = [(float(r["samples"]), float(r[key])) for r in rows if r.get(key)]
         return tuple(np.array(x) for x in zip(*pairs, strict=True)) if pairs else ([], [])
 
-    fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
+    # The weight shift that precedes stepping, where the run logged it (older rows lack it).
+    swing, stance = series("force_in_swing"), series("force_in_stance")
+    rows_of_axes = 2 if len(swing[0]) else 1
+    fig, axes = plt.subplots(
+        rows_of_axes, 1, figsize=(7, 3.2 * rows_of_axes), sharex=True, layout="constrained"
+    )
+    ax = np.atleast_1d(axes)[0]
     x, y = series("episode_reward_mean")
     ax.plot(np.asarray(x) / 1e6, y, color="#2c6fbb", label="mean episode reward")
-    ax.set_xlabel("samples (millions)")
     ax.set_ylabel("mean episode reward", color="#2c6fbb")
     twin = ax.twinx()
     x, y = series("contact_agreement")
     twin.plot(np.asarray(x) / 1e6, y, color="#d9534f", label="contact agreement")
     twin.set_ylim(0.0, 1.0)
     twin.set_ylabel("contact agreement", color="#d9534f")
+    if rows_of_axes == 2:
+        ax = axes[1]
+        ax.plot(swing[0] / 1e6, swing[1], color="#e08a1e", label="commanded swing")
+        ax.plot(stance[0] / 1e6, stance[1], color="#555555", label="commanded stance")
+        ax.set_ylabel("mean foot force (N)")
+        ax.legend(loc="best", fontsize=8)
+    ax.set_xlabel("samples (millions)")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -22,7 +22,14 @@ from pathlib import Path
 import numpy as np
 
 CURVE_BIN = 50_000
-TB_TAGS = ("gait/contact_agreement", "gait/fall_rate", "gait/vx_error", "rollout/ep_rew_mean")
+TB_TAGS = (
+    "gait/contact_agreement",
+    "gait/fall_rate",
+    "gait/vx_error",
+    "gait/force_in_swing",
+    "gait/force_in_stance",
+    "rollout/ep_rew_mean",
+)
 
 
 def latest_checkpoint(run: Path) -> tuple[Path, int]:

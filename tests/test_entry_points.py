@@ -55,6 +55,8 @@ def test_train_writes_the_zoo_layout_and_tensorboard(trained):
         "gait/fall_rate",
         "gait/reward_foot_force_left",
         "gait/contact_agreement",
+        "gait/force_in_swing",
+        "gait/force_in_stance",
         "gait/samples_per_second",
         "train/std",
     ):

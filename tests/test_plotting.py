@@ -40,3 +40,29 @@ def test_python_dash_m_runs_headless(tmp_path):
         capture_output=True,
     )
     assert out.exists()
+
+
+@pytest.mark.parametrize("with_forces", [False, True])
+def test_learning_curve_adds_the_load_panel_when_logged(tmp_path, with_forces):
+    import csv
+
+    import matplotlib.image
+
+    from sb3_gaits.plotting import save_learning_curve
+
+    rows = []
+    for i in range(1, 11):
+        row = {"samples": 50_000 * i, "episode_reward_mean": 10.0 * i, "contact_agreement": 0.6}
+        # Older rows of a resumed run lack the force columns: they stay empty.
+        if with_forces and i > 4:
+            row |= {"force_in_swing": 180.0 - 5 * i, "force_in_stance": 180.0 + 5 * i}
+        rows.append(row)
+    curve = tmp_path / "learning_curve.csv"
+    with curve.open("w", newline="") as f:
+        fields = ["samples", "episode_reward_mean", "contact_agreement"]
+        fields += ["force_in_swing", "force_in_stance"]
+        writer = csv.DictWriter(f, fieldnames=fields, restval="")
+        writer.writeheader()
+        writer.writerows(rows)
+    height = matplotlib.image.imread(save_learning_curve(curve, tmp_path / "c.png")).shape[0]
+    assert height == (704 if with_forces else 352)  # 3.2 in per panel at 110 dpi

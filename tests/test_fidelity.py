@@ -1,0 +1,72 @@
+"""Gait-fidelity metrics on synthetic episodes (no simulator)."""
+
+import numpy as np
+import pytest
+
+from sb3_gaits.fidelity import GaitRecord, gait_fidelity
+from sb3_gaits.rewards import make_gait
+
+
+def synthetic_record(gait, contact_of, force_of, steps=400, dt=0.025, vx=1.0):
+    """An episode of ``gait`` where ``contact_of(stance)`` and ``force_of(stance)`` give the
+    measured contact and force norm of both feet from the commanded stance."""
+    record = GaitRecord()
+    for step in range(steps):
+        phi = (step * dt / gait.period) % 1.0
+        stance = gait.expected_stance(phi)
+        force = np.zeros((2, 3))
+        force[:, 2] = force_of(stance)
+        record.add(
+            {
+                "phi": phi,
+                "foot_contact": contact_of(stance),
+                "expected_stance": stance,
+                "pelvis_velocity": np.array([vx, 0.0, 0.0]),
+                "command": np.array([vx, 0.0]),
+                "foot_force": force,
+                "fell": False,
+            }
+        )
+    return record
+
+
+def metrics_of(gait, contact_of, force_of):
+    record = synthetic_record(gait, contact_of, force_of)
+    return gait_fidelity(record, gait.phase_offset, gait.duty_factor())
+
+
+def test_a_walk_on_schedule_scores_perfectly():
+    walk = make_gait("walk")
+    m = metrics_of(walk, lambda s: s, lambda s: np.where(s, 160.0, 0.0))
+    assert m["contact_agreement_left"] == m["contact_agreement_right"] == 1.0
+    assert m["duty_factor_error"] < 0.03  # 32 steps a cycle: the schedule is sampled
+    assert m["phase_offset_error"] < 0.03
+    assert m["flight_share"] == 0.0  # a walk always has a foot down
+    assert m["force_in_swing"] == 0.0 and m["force_in_stance"] == 160.0
+    assert m["vx_error"] == 0.0
+
+
+def test_standing_through_a_walk_schedule_shows_in_agreement_and_load():
+    walk = make_gait("walk")
+    both_down = np.array([True, True])
+    m = metrics_of(walk, lambda s: both_down, lambda s: np.full(2, 165.0))
+    assert m["contact_agreement_left"] == pytest.approx(0.6, abs=0.03)  # right only in stance
+    assert m["duty_factor_left"] == m["duty_factor_right"] == 1.0
+    assert m["force_in_swing"] == m["force_in_stance"] == 165.0
+    # Shifting weight to the stance foot, still without lifting: agreement stays, load moves.
+    shifted = metrics_of(walk, lambda s: both_down, lambda s: np.where(s, 220.0, 110.0))
+    assert shifted["contact_agreement_left"] == m["contact_agreement_left"]
+    assert shifted["force_in_swing"] < shifted["force_in_stance"]
+
+
+def test_a_hop_in_phase_with_flight_every_cycle():
+    hop = make_gait("hop")
+    m = metrics_of(hop, lambda s: s, lambda s: np.where(s, 300.0, 0.0))
+    assert m["phase_offset_error"] < 0.03 and hop.phase_offset == 0.0
+    assert m["flight_share"] == 1.0
+
+
+def test_a_schedule_without_swing_has_no_swing_load():
+    stand = make_gait("stand")
+    m = metrics_of(stand, lambda s: s, lambda s: np.full(2, 165.0))
+    assert np.isnan(m["force_in_swing"]) and m["force_in_stance"] == 165.0
