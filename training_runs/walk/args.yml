@@ -18,7 +18,7 @@
   - - gym_packages
     - - sb3_gaits
   - - hyperparams
-    - learning_rate: 0.0001
+    - null
   - - log_folder
     - logs
   - - log_interval
@@ -56,17 +56,17 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3804925700
+    - 461623241
   - - storage
     - null
   - - study_name
     - null
   - - tensorboard_log
-    - logs/tb_c
+    - logs/tb
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_12500000_steps.zip
+    - training_runs/walk/rl_model_13500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
