@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 461623241
+    - 2749046669
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_13500000_steps.zip
+    - training_runs/walk/rl_model_21250000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
