@@ -16,9 +16,11 @@ class GaitMonitorCallback(BaseCallback):
 
     - ``gait/reward_<name>``: per-step mean of every reward component (``info["reward_*"]``);
     - ``gait/fall_rate``: share of episodes that ended in a fall or a physics error;
-    - ``gait/contact_agreement``, ``gait/duty_factor_error``, ``gait/phase_offset_error``,
-      ``gait/vx_error``, ``gait/force_in_swing``, ``gait/force_in_stance``: gait fidelity
-      (:mod:`sb3_gaits.fidelity`) of the training episodes;
+    - ``gait/contact_agreement``, ``gait/duty_factor_error``, ``gait/duty_factor_left``,
+      ``gait/duty_factor_right``, ``gait/phase_offset_error``, ``gait/vx_error``,
+      ``gait/forward_speed``, ``gait/commanded_forward_speed``, ``gait/force_in_swing``,
+      ``gait/force_in_stance``: gait fidelity (:mod:`sb3_gaits.fidelity`) of the training
+      episodes (the per-foot duty factors show a lopsided gait that the mean hides);
     - ``gait/samples_per_second``: environment samples per wall-clock second over the last
       rollout and update.
 
@@ -69,8 +71,12 @@ class GaitMonitorCallback(BaseCallback):
             )
             for name in (
                 "duty_factor_error",
+                "duty_factor_left",
+                "duty_factor_right",
                 "phase_offset_error",
                 "vx_error",
+                "forward_speed",
+                "commanded_forward_speed",
                 "force_in_swing",
                 "force_in_stance",
             ):

@@ -23,6 +23,7 @@ from sb3_gaits.rewards import GaitSpec
 TABLE_COLUMNS = [
     ("gait", "gait", "{}"),
     ("vx", "vx cmd", "{:.2f}"),
+    ("forward_speed", "vx", "{:.2f}"),
     ("episodes", "eps", "{:d}"),
     ("fall_rate", "falls", "{:.2f}"),
     ("vx_error", "|vx err|", "{:.3f}"),

@@ -5,6 +5,8 @@ From per-step records of cycle time, measured foot contact and the commanded sch
 - **contact agreement** per foot: the share of steps where measured contact matches the
   commanded stance (or swing);
 - **duty factor** per foot: the share of steps in contact, against the commanded one;
+- **forward speed**: the mean pelvis vx, next to the mean commanded vx (their difference
+  shows whether a robot that misses its speed moves at all, which ``vx_error`` alone does not);
 - **left-right phase offset**: when the right foot touches down relative to the left, in
   cycles, against the commanded (theta_left - theta_right) mod 1: each foot's touchdown cycle
   times are averaged on the circle and subtracted;
@@ -111,6 +113,8 @@ def gait_fidelity(
         "fell": float(record.fell),
         "vx_error": float(np.mean(np.abs(velocity[:, 0] - command[:, 0]))),
         "vy_error": float(np.mean(np.abs(velocity[:, 1] - command[:, 1]))),
+        "forward_speed": float(np.mean(velocity[:, 0])),
+        "commanded_forward_speed": float(np.mean(command[:, 0])),
         "contact_agreement_left": float(agreement[0]),
         "contact_agreement_right": float(agreement[1]),
         "duty_factor_left": float(duty[0]),

@@ -126,13 +126,16 @@ def save_learning_curve(curve_csv: Path, path: Path) -> Path:
         pairs = [(float(r["samples"]), float(r[key])) for r in rows if r.get(key)]
         return tuple(np.array(x) for x in zip(*pairs, strict=True)) if pairs else ([], [])
 
-    # The weight shift that precedes stepping, where the run logged it (older rows lack it).
+    # The weight shift that precedes stepping and the forward speed, where the run logged
+    # them (older rows lack them): one panel each.
     swing, stance = series("force_in_swing"), series("force_in_stance")
-    rows_of_axes = 2 if len(swing[0]) else 1
+    speed, commanded = series("forward_speed"), series("commanded_forward_speed")
+    panels = 1 + bool(len(swing[0])) + bool(len(speed[0]))
     fig, axes = plt.subplots(
-        rows_of_axes, 1, figsize=(7, 3.2 * rows_of_axes), sharex=True, layout="constrained"
+        panels, 1, figsize=(7, 3.2 * panels), sharex=True, layout="constrained"
     )
-    ax = np.atleast_1d(axes)[0]
+    axes = list(np.atleast_1d(axes))
+    ax = axes.pop(0)
     x, y = series("episode_reward_mean")
     ax.plot(np.asarray(x) / 1e6, y, color="#2c6fbb", label="mean episode reward")
     ax.set_ylabel("mean episode reward", color="#2c6fbb")
@@ -141,11 +144,17 @@ def save_learning_curve(curve_csv: Path, path: Path) -> Path:
     twin.plot(np.asarray(x) / 1e6, y, color="#d9534f", label="contact agreement")
     twin.set_ylim(0.0, 1.0)
     twin.set_ylabel("contact agreement", color="#d9534f")
-    if rows_of_axes == 2:
-        ax = axes[1]
+    if len(swing[0]):
+        ax = axes.pop(0)
         ax.plot(swing[0] / 1e6, swing[1], color="#e08a1e", label="commanded swing")
         ax.plot(stance[0] / 1e6, stance[1], color="#555555", label="commanded stance")
         ax.set_ylabel("mean foot force (N)")
+        ax.legend(loc="best", fontsize=8)
+    if len(speed[0]):
+        ax = axes.pop(0)
+        ax.plot(speed[0] / 1e6, speed[1], color="#2a9d4b", label="pelvis vx")
+        ax.plot(commanded[0] / 1e6, commanded[1], color="#555555", ls="--", label="commanded vx")
+        ax.set_ylabel("mean forward speed (m/s)")
         ax.legend(loc="best", fontsize=8)
     ax.set_xlabel("samples (millions)")
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -222,6 +222,7 @@ def test_evaluate_json_is_strict(trained, capsys):
         "vx_error",
         "phase_offset",
         "duty_factor_left",
+        "forward_speed",
     }
 
 

@@ -7,9 +7,11 @@ from sb3_gaits.fidelity import GaitRecord, gait_fidelity
 from sb3_gaits.rewards import make_gait
 
 
-def synthetic_record(gait, contact_of, force_of, steps=400, dt=0.025, vx=1.0):
+def synthetic_record(gait, contact_of, force_of, steps=400, dt=0.025, vx=1.0, commanded_vx=None):
     """An episode of ``gait`` where ``contact_of(stance)`` and ``force_of(stance)`` give the
-    measured contact and force norm of both feet from the commanded stance."""
+    measured contact and force norm of both feet from the commanded stance; the pelvis moves
+    at ``vx`` under a command of ``commanded_vx`` (default: ``vx``)."""
+    commanded_vx = vx if commanded_vx is None else commanded_vx
     record = GaitRecord()
     for step in range(steps):
         phi = (step * dt / gait.period) % 1.0
@@ -22,7 +24,7 @@ def synthetic_record(gait, contact_of, force_of, steps=400, dt=0.025, vx=1.0):
                 "foot_contact": contact_of(stance),
                 "expected_stance": stance,
                 "pelvis_velocity": np.array([vx, 0.0, 0.0]),
-                "command": np.array([vx, 0.0]),
+                "command": np.array([commanded_vx, 0.0]),
                 "foot_force": force,
                 "fell": False,
             }
@@ -44,6 +46,23 @@ def test_a_walk_on_schedule_scores_perfectly():
     assert m["flight_share"] == 0.0  # a walk always has a foot down
     assert m["force_in_swing"] == 0.0 and m["force_in_stance"] == 160.0
     assert m["vx_error"] == 0.0
+    assert m["forward_speed"] == m["commanded_forward_speed"] == 1.0
+
+
+def test_stepping_in_place_shows_in_forward_speed():
+    walk = make_gait("walk")
+    record = synthetic_record(
+        walk, lambda s: s, lambda s: np.where(s, 160.0, 0.0), vx=0.0, commanded_vx=1.5
+    )
+    m = gait_fidelity(record, walk.phase_offset, walk.duty_factor())
+    assert m["forward_speed"] == 0.0 and m["commanded_forward_speed"] == 1.5
+    assert m["vx_error"] == 1.5
+    # Walking backwards at the same speed has the same error but not the same forward speed.
+    back = synthetic_record(
+        walk, lambda s: s, lambda s: np.where(s, 160.0, 0.0), vx=-0.5, commanded_vx=1.0
+    )
+    mb = gait_fidelity(back, walk.phase_offset, walk.duty_factor())
+    assert mb["vx_error"] == 1.5 and mb["forward_speed"] == -0.5
 
 
 def test_standing_through_a_walk_schedule_shows_in_agreement_and_load():

@@ -42,8 +42,12 @@ def test_python_dash_m_runs_headless(tmp_path):
     assert out.exists()
 
 
-@pytest.mark.parametrize("with_forces", [False, True])
-def test_learning_curve_adds_the_load_panel_when_logged(tmp_path, with_forces):
+@pytest.mark.parametrize(
+    ("with_forces", "with_speed"), [(False, False), (True, False), (True, True)]
+)
+def test_learning_curve_adds_the_load_and_speed_panels_when_logged(
+    tmp_path, with_forces, with_speed
+):
     import csv
 
     import matplotlib.image
@@ -56,13 +60,15 @@ def test_learning_curve_adds_the_load_panel_when_logged(tmp_path, with_forces):
         # Older rows of a resumed run lack the force columns: they stay empty.
         if with_forces and i > 4:
             row |= {"force_in_swing": 180.0 - 5 * i, "force_in_stance": 180.0 + 5 * i}
+        if with_speed and i > 7:
+            row |= {"forward_speed": 0.05 * i, "commanded_forward_speed": 0.45}
         rows.append(row)
     curve = tmp_path / "learning_curve.csv"
     with curve.open("w", newline="") as f:
         fields = ["samples", "episode_reward_mean", "contact_agreement"]
-        fields += ["force_in_swing", "force_in_stance"]
+        fields += ["force_in_swing", "force_in_stance", "forward_speed", "commanded_forward_speed"]
         writer = csv.DictWriter(f, fieldnames=fields, restval="")
         writer.writeheader()
         writer.writerows(rows)
     height = matplotlib.image.imread(save_learning_curve(curve, tmp_path / "c.png")).shape[0]
-    assert height == (704 if with_forces else 352)  # 3.2 in per panel at 110 dpi
+    assert height == 352 * (1 + with_forces + with_speed)  # 3.2 in per panel at 110 dpi
