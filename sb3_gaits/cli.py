@@ -38,6 +38,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             steps=args.steps,
             dynamics_randomization=not args.no_randomization,
             seed=args.seed,
+            mirror=args.mirror,
         )
     except ValueError as err:
         print(f"sb3-gaits evaluate: {err}", file=sys.stderr)
@@ -168,6 +169,11 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=int, default=0)
     evaluate.add_argument("--figure", help="write the Fig. 5 force profile to this image")
     evaluate.add_argument("--json", action="store_true", help="print the rows as JSON")
+    evaluate.add_argument(
+        "--mirror",
+        action="store_true",
+        help="also measure the policy's left-right asymmetry along each episode (mirror err)",
+    )
     evaluate.set_defaults(handler=_evaluate)
 
     snap = commands.add_parser(

@@ -38,6 +38,8 @@ TABLE_COLUMNS = [
     ("force_in_swing", "F swing N", "{:.0f}"),
     ("force_in_stance", "F stance N", "{:.0f}"),
 ]
+#: Shown when ``evaluate_agent(..., mirror=True)`` measured it.
+MIRROR_COLUMN = ("mirror_error", "mirror err", "{:.4f}")
 
 
 @dataclass
@@ -50,8 +52,9 @@ class EvaluationResult:
 
     def table(self) -> str:
         """The rows as an aligned text table."""
-        header = [h for _, h, _ in TABLE_COLUMNS]
-        lines = [[fmt.format(row[k]) for k, _, fmt in TABLE_COLUMNS] for row in self.rows]
+        columns = TABLE_COLUMNS + [MIRROR_COLUMN] * all("mirror_error" in r for r in self.rows)
+        header = [h for _, h, _ in columns]
+        lines = [[fmt.format(row[k]) for k, _, fmt in columns] for row in self.rows]
         widths = [max(len(x) for x in col) for col in zip(header, *lines, strict=True)]
         out = ["  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True))]
         out += ["  ".join(x.rjust(w) for x, w in zip(line, widths, strict=True)) for line in lines]
@@ -122,6 +125,7 @@ def evaluate_agent(
     dynamics_randomization: bool = True,
     seed: int = 0,
     deterministic: bool = True,
+    mirror: bool = False,
 ) -> EvaluationResult:
     """Run ``episodes`` episodes of ``steps`` steps at each commanded forward speed.
 
@@ -136,10 +140,18 @@ def evaluate_agent(
     :param dynamics_randomization: randomize the dynamics as in training.
     :param seed: seed of the first episode (each episode adds one).
     :param deterministic: act with the policy mean.
+    :param mirror: also measure the policy's asymmetry along each whole episode: a second copy
+        of the policy, with its own LSTM state from the episode start, acts on the mirrored
+        observations, and ``mirror_error`` is the mean over steps and action entries of
+        (a - M_a(a_mirrored))^2 (normalized action units; 0 for a perfectly symmetric policy).
+        The training loss ``train/mirror_loss`` is the same quantity on the stochastic
+        training pieces.
     """
     import sb3_gaits  # noqa: F401  (registers the envs)
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
+    if mirror and not deterministic:
+        raise ValueError("mirror=True compares policy means: it needs deterministic=True")
     agent, env_id = resolve_agent(agent, env_id)
     try:
         model = MirrorRecurrentPPO.load(agent, device="cpu")
@@ -160,12 +172,16 @@ def evaluate_agent(
             kwargs["gait"] = gait
         env = make_eval_env(env_id, kwargs, stats)
         spec = env.get_attr("gait")[0]
-        speed_records = []
+        speed_records, mirror_errors = [], []
         for episode in range(episodes):
-            speed_records.append(_run_episode(model, env, seed + episode, deterministic))
+            record, mirror_error = _run_episode(model, env, seed + episode, deterministic, mirror)
+            speed_records.append(record)
+            mirror_errors.append(mirror_error)
         env.close()
         records[float(vx)] = speed_records
         rows.append(_summarize(spec, float(vx), speed_records))
+        if mirror:
+            rows[-1]["mirror_error"] = float(np.mean(mirror_errors))
     return EvaluationResult(rows, records, spec)
 
 
@@ -182,20 +198,41 @@ def make_eval_env(env_id: str, kwargs: dict, stats: Path | None):
     return env
 
 
-def _run_episode(model, env, seed: int, deterministic: bool) -> GaitRecord:
+def _run_episode(
+    model, env, seed: int, deterministic: bool, mirror: bool = False
+) -> tuple[GaitRecord, float]:
+    """One episode; returns its record and, with ``mirror``, its mirror error (else NaN)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if mirror:
+        mirror_obs = env.get_attr("observation_mirror", [0])[0]
+        mirror_act = env.get_attr("action_mirror", [0])[0]
+        normalizer = env if isinstance(env, VecNormalize) else None
     env.seed(seed)
     obs = env.reset()
     record = GaitRecord()
     state, start = None, np.ones(1, dtype=bool)
+    mirror_state, squared = None, []
     while True:
+        if mirror:
+            # Mirror in raw units, then normalize with the same frozen statistics.
+            raw = normalizer.get_original_obs() if normalizer is not None else obs
+            mirrored = mirror_obs(raw)
+            if normalizer is not None:
+                mirrored = normalizer.normalize_obs(mirrored)
+            mirrored_action, mirror_state = model.predict(
+                mirrored, state=mirror_state, episode_start=start, deterministic=True
+            )
         action, state = model.predict(
             obs, state=state, episode_start=start, deterministic=deterministic
         )
+        if mirror:
+            squared.append(float(np.mean((action - mirror_act(mirrored_action)) ** 2)))
         obs, _, done, infos = env.step(action)
         record.add(infos[0])
         start = done
         if done[0]:
-            return record
+            return record, float(np.mean(squared)) if squared else float("nan")
 
 
 def _summarize(spec: GaitSpec, vx: float, records: list[GaitRecord]) -> dict:

@@ -202,6 +202,38 @@ def test_evaluate_numbers_match_the_recorded_contacts(trained, tmp_path):
     assert code == 0 and figure.stat().st_size > 10_000
 
 
+def test_evaluate_mirror_error_of_a_constant_policy(trained, tmp_path, capsys):
+    """A policy whose mean is a constant b has mirror error mean((b - M_a(b))^2), and none
+    when b is its own mirror image."""
+    import shutil
+
+    import gymnasium as gym
+    import torch as th
+
+    from sb3_gaits.evaluation import evaluate_agent
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    _, run = trained
+    mirror_action = gym.make("CassieWalk-v0").get_wrapper_attr("mirror_action")
+    rng = np.random.default_rng(0)
+    b = rng.uniform(-0.8, 0.8, size=30).astype(np.float32)
+    for bias, expected in ((b, np.mean((b - mirror_action(b)) ** 2)), (b + mirror_action(b), 0)):
+        agent = tmp_path / f"{expected:.3f}" / "CassieWalk-v0.zip"
+        shutil.copytree(run / "CassieWalk-v0", agent.parent / "CassieWalk-v0")
+        model = MirrorRecurrentPPO.load(run / "CassieWalk-v0.zip", device="cpu")
+        with th.no_grad():
+            model.policy.action_net.weight.zero_()
+            model.policy.action_net.bias.copy_(th.as_tensor(bias / 2 if expected == 0 else bias))
+        model.save(agent)
+        row = evaluate_agent(agent, speeds=[0.5], episodes=1, steps=15, mirror=True).rows[0]
+        assert row["mirror_error"] == pytest.approx(expected, abs=1e-6)
+    assert expected == 0 and np.mean((b - mirror_action(b)) ** 2) > 0.1
+    assert cli_main(["evaluate", str(agent), "--steps", "5", "--episodes", "1", "--mirror"]) == 0
+    assert "mirror err" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="deterministic"):
+        evaluate_agent(agent, mirror=True, deterministic=False)
+
+
 def test_evaluate_with_the_bar_reports_a_tiny_agent_as_failing(trained, capsys):
     _, run = trained
     code = cli_main(["evaluate", str(run), "--bar", "walk", "--episodes", "1", "--steps", "30"])
