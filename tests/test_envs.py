@@ -388,6 +388,18 @@ def test_package_exports_env_ids():
     assert sb3_gaits.ENV_IDS is ENV_IDS
 
 
+def test_reward_weights_as_an_env_keyword_mapping():
+    # The form an rl-zoo config or --env-kwargs weights:"dict(cmd=0.5)" passes.
+    env = gym.make("CassieWalk-v0", weights={"cmd": 0.5}, command=(1.0, 0.0))
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(30))
+    q = env.get_wrapper_attr("measurements")(info)
+    names = env.get_wrapper_attr("term_names")
+    assert info["reward_x_speed"] == pytest.approx(-0.5 / 3 * q[names.index("x_speed")])
+    with pytest.raises(ValueError, match="valid names"):
+        gym.make("CassieWalk-v0", weights={"command": 0.5})
+
+
 @pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
 def test_env_reward_equals_the_reward_library(env_id):
     from sb3_gaits.envs.multi_gait import foot_symmetry_error

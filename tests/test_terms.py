@@ -177,3 +177,22 @@ def test_step_measurements_match_the_per_term_kernels():
         np.testing.assert_allclose(q, expected, rtol=1e-12)
         m = Measurements.from_array(q)
         assert m.foot_speed == (q[2], q[3]) and m.pelvis_acc == q[9]
+
+
+def test_reward_weights_from_a_mapping():
+    weights = RewardWeights.coerce({"cmd": 0.5})
+    assert weights == RewardWeights(cmd=0.5) and weights.bipedal == RewardWeights().bipedal
+    assert RewardWeights.coerce(None) == RewardWeights()
+    coef = np.array([[-1.0, 0.0], [0.0, -1.0]])
+    m = _measurements()
+    stronger = single_gait_reward(coef, m, {"cmd": 0.5})
+    assert stronger.components["x_speed"] == pytest.approx(-0.5 * 0.3 / 3)
+    assert stronger.total < single_gait_reward(coef, m).total
+    with pytest.raises(ValueError, match=r"unknown reward weight\(s\) \['speed'\]; valid names"):
+        RewardWeights.coerce({"speed": 0.5})
+    with pytest.raises(ValueError, match="cmd must be a finite number >= 0"):
+        RewardWeights(cmd=-0.1)
+    with pytest.raises(ValueError, match="bipedal must be a finite number"):
+        RewardWeights.coerce({"bipedal": float("nan")})
+    with pytest.raises(ValueError, match="must be a RewardWeights, a mapping"):
+        RewardWeights.coerce(0.5)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from sb3_gaits.envs.cassie import CassieEnv
@@ -13,7 +14,7 @@ from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE
 
 def make_cassie_gait_env(
     gait: str | GaitSpec = "walk",
-    weights: RewardWeights | None = None,
+    weights: RewardWeights | Mapping[str, float] | None = None,
     random_start_phase: bool = True,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     **cassie_kwargs: Any,
@@ -21,7 +22,8 @@ def make_cassie_gait_env(
     """:class:`CassieEnv` under :class:`PeriodicGaitWrapper` (``CassieGait-v0``).
 
     :param gait: preset name or :class:`GaitSpec`.
-    :param weights: reward group weights.
+    :param weights: reward group weights (:class:`RewardWeights` or a mapping of some of
+        its fields).
     :param random_start_phase: start episodes at a random cycle time.
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments (``dynamics_randomization``,
@@ -40,14 +42,15 @@ def make_cassie_gait_env(
 
 
 def make_cassie_multi_gait_env(
-    weights: RewardWeights | None = None,
+    weights: RewardWeights | Mapping[str, float] | None = None,
     multi_gait_kwargs: dict[str, Any] | None = None,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     **cassie_kwargs: Any,
 ) -> MultiGaitWrapper:
     """:class:`CassieEnv` under :class:`MultiGaitWrapper` (``CassieMultiGait-v0``).
 
-    :param weights: reward group weights.
+    :param weights: reward group weights (:class:`RewardWeights` or a mapping of some of
+        its fields).
     :param multi_gait_kwargs: :class:`MultiGaitWrapper` arguments (sampling ranges, ...).
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments.

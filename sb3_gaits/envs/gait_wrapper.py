@@ -11,6 +11,7 @@ Another biped that offers the same serves as well.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -62,7 +63,8 @@ class PeriodicGaitWrapper(gym.Wrapper):
 
     :param env: the biped env.
     :param gait: a preset name (``sb3_gaits.GAITS``) or a :class:`GaitSpec`.
-    :param weights: reward group weights and bias.
+    :param weights: reward group weights and bias (:class:`RewardWeights`, or a mapping
+        of some of its fields, e.g. ``{"cmd": 0.5}``, the rest staying at their defaults).
     :param random_start_phase: start each episode at a random cycle time.
     :param contact_threshold: contact force (N) above which ``info["foot_contact"]`` reports a
         foot as down (for the gait-fidelity metrics; the reward uses the force itself).
@@ -76,7 +78,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self,
         env: gym.Env,
         gait: str | GaitSpec = "walk",
-        weights: RewardWeights | None = None,
+        weights: RewardWeights | Mapping[str, float] | None = None,
         random_start_phase: bool = True,
         contact_threshold: float = CONTACT_FORCE_THRESHOLD,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
@@ -90,7 +92,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self.foot_force_scale = float(foot_force_scale)
         self._reward_keys = [f"reward_{name}" for name in self.term_names]
         self._use_gait(make_gait(gait))
-        self.weights = weights or RewardWeights()
+        self.weights = RewardWeights.coerce(weights)
         self.random_start_phase = bool(random_start_phase)
         self.phi = 0.0
         self._n_phases = self.gait.ratios.shape[1]

@@ -3,6 +3,8 @@ the Appendix's transition penalties and R_multi."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
@@ -45,7 +47,8 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     single-gait components.
 
     :param env: the biped env (measuring ``foot_position`` besides the single-gait keys).
-    :param weights: reward group weights and bias.
+    :param weights: reward group weights and bias (:class:`RewardWeights`, or a mapping
+        of some of its fields, e.g. ``{"cmd": 0.5}``, the rest staying at their defaults).
     :param swing_range: swing ratios of locomotion.
     :param stand_swing_range: swing ratios of the standing region.
     :param stand_prob: share of gaits drawn from the standing region.
@@ -59,7 +62,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     def __init__(
         self,
         env: gym.Env,
-        weights: RewardWeights | None = None,
+        weights: RewardWeights | Mapping[str, float] | None = None,
         swing_range: tuple[float, float] = (0.35, 0.7),
         stand_swing_range: tuple[float, float] = (0.02, 0.08),
         stand_prob: float = 0.15,

@@ -23,8 +23,10 @@ bias among them) sum to the total, so an environment can log each one.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from dataclasses import dataclass, field
+import math
+import numbers
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -50,6 +52,33 @@ class RewardWeights:
     standing: float = 0.1
     hop_symmetry: float = 0.1
     beta: float = 1.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, numbers.Real) and math.isfinite(value) and value >= 0):
+                raise ValueError(
+                    f"reward weight {f.name} must be a finite number >= 0, got {value!r}"
+                )
+
+    @classmethod
+    def coerce(cls, weights: RewardWeights | Mapping[str, float] | None) -> RewardWeights:
+        """``weights`` as :class:`RewardWeights`: None gives the defaults, a mapping overrides
+        some of them (``{"cmd": 0.5}``, the form an rl-zoo config or ``--env-kwargs`` can
+        write)."""
+        if weights is None:
+            return cls()
+        if isinstance(weights, cls):
+            return weights
+        if isinstance(weights, Mapping):
+            names = [f.name for f in fields(cls)]
+            unknown = sorted(set(weights) - set(names))
+            if unknown:
+                raise ValueError(f"unknown reward weight(s) {unknown}; valid names: {names}")
+            return cls(**weights)
+        raise ValueError(
+            f"weights must be a RewardWeights, a mapping of weight names or None, got {weights!r}"
+        )
 
 
 @dataclass(frozen=True)
@@ -153,7 +182,7 @@ TRANSITION_NAMES = ("standing_cost", "hop_symmetry")
 
 def component_weights(
     coefficients: ArrayLike,
-    weights: RewardWeights | None = None,
+    weights: RewardWeights | Mapping[str, float] | None = None,
     locomotion_weight: float | None = None,
 ) -> NDArray[np.float64]:
     """The w_i of R = beta + sum_i w_i q_i, in ``MEASUREMENT_NAMES`` order.
@@ -171,7 +200,7 @@ def component_weights(
     :param locomotion_weight: omega of the commanded swing ratio, for R_multi; None for the
         single-gait reward.
     """
-    weights = weights or RewardWeights()
+    weights = RewardWeights.coerce(weights)
     # Plain floats: environments call this every step with one (2, 2) array.
     (force_left, speed_left), (force_right, speed_right) = np.asarray(
         coefficients, dtype=np.float64
@@ -191,7 +220,9 @@ def component_weights(
 
 
 def single_gait_reward(
-    coefficients: ArrayLike, measurements: Measurements, weights: RewardWeights | None = None
+    coefficients: ArrayLike,
+    measurements: Measurements,
+    weights: RewardWeights | Mapping[str, float] | None = None,
 ) -> RewardBreakdown:
     """E[R] = w_b E[R_bipedal] + w_c R_cmd + w_s R_smooth + beta (Sec. IV, Appendix weights).
 
@@ -200,7 +231,7 @@ def single_gait_reward(
     :param measurements: the q_i of this step.
     :param weights: group weights and bias.
     """
-    weights = weights or RewardWeights()
+    weights = RewardWeights.coerce(weights)
     w = component_weights(coefficients, weights)
     return compose_reward(
         weights.beta, zip(MEASUREMENT_NAMES, w, measurements.as_array()[:10], strict=True)
@@ -211,7 +242,7 @@ def multi_gait_reward(
     coefficients: ArrayLike,
     measurements: Measurements,
     locomotion_weight: float,
-    weights: RewardWeights | None = None,
+    weights: RewardWeights | Mapping[str, float] | None = None,
 ) -> RewardBreakdown:
     """E[R_multi] of the Appendix: the single-gait sum plus the transition penalties.
 
@@ -220,7 +251,7 @@ def multi_gait_reward(
     :param locomotion_weight: omega of the commanded swing ratio (:func:`terms.omega`).
     :param weights: group weights and bias.
     """
-    weights = weights or RewardWeights()
+    weights = RewardWeights.coerce(weights)
     w = component_weights(coefficients, weights, locomotion_weight)
     names = MEASUREMENT_NAMES + TRANSITION_NAMES
     return compose_reward(weights.beta, zip(names, w, measurements.as_array(), strict=True))
