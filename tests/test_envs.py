@@ -76,6 +76,28 @@ def test_seeding_is_deterministic():
     assert a.shape != c.shape or not np.array_equal(a, c)
 
 
+def test_moving_start_gives_the_pelvis_a_share_of_the_command():
+    command = np.array([1.0, 0.2])
+    moving = gym.make("CassieWalk-v0", command=tuple(command), moving_start_prob=1.0)
+    still = gym.make("CassieWalk-v0", command=tuple(command))
+    shares = []
+    for seed in range(6):
+        _, info = moving.reset(seed=seed)
+        _, info_still = still.reset(seed=seed)
+        # The same start plus a velocity along the command (reset noise: +-0.02 m/s).
+        extra = info["pelvis_velocity"][:2] - info_still["pelvis_velocity"][:2]
+        share = extra[0] / command[0]
+        np.testing.assert_allclose(extra, share * command, atol=1e-9)
+        assert 0.0 <= share <= 1.0
+        shares.append(share)
+    assert np.ptp(shares) > 0.2  # a fresh share every episode
+    # Off (the default), the episodes are those of an env without the argument.
+    off = gym.make("CassieWalk-v0", command=tuple(command), moving_start_prob=0.0)
+    np.testing.assert_array_equal(off.reset(seed=3)[0], still.reset(seed=3)[0])
+    with pytest.raises(ValueError, match=r"moving_start_prob must be in \[0, 1\]"):
+        gym.make("CassieWalk-v0", moving_start_prob=1.5)
+
+
 @pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
 def test_reward_components_sum_to_reward_and_stay_in_unit_interval(env_id):
     env = gym.make(env_id)

@@ -169,6 +169,7 @@ class CassieEnv(gym.Env):
     | ``command`` | None | fixed (vx, vy) in m/s; None samples one per episode |
     | ``command_range`` | ((0.0, 2.0), (-0.3, 0.3)) | uniform ranges of vx and vy |
     | ``zero_command_prob`` | 0.1 | share of episodes commanded to stand still |
+    | ``moving_start_prob`` | 0.0 | share of episodes that start with the pelvis moving (below) |
     | ``reset_noise_scale`` | 0.02 | uniform noise on motor joints (rad) and velocities |
     | ``physics_dt`` | 0.0005 | physics timestep (s), or a preset name ``"2kHz"``, ``"1kHz"`` |
     | ``policy_rate`` | 40.0 | policy steps per second; ``frame_skip = 1 / (rate * dt)`` |
@@ -177,6 +178,11 @@ class CassieEnv(gym.Env):
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
     | ``width``, ``height`` | 480, 360 | ``rgb_array`` frame size |
     | ``measure_foot_position`` | False | also report ``info["foot_position"]`` (multi-gait) |
+
+    With ``moving_start_prob`` > 0, that share of episodes starts with the whole robot moving
+    at U[0, 1] times the commanded (vx, vy) (not in the paper). A policy that only ever starts
+    from rest may never meet forward momentum it can handle: every attempt to move forward ends
+    in a fall, so it learns to step in place (see ``training_runs/README.md``).
 
     A 1 kHz physics step (``physics_dt="1kHz"``) halves the cost of a policy step; PD then
     runs at 1 kHz, which the model stays stable at, but contacts and the PD loop are coarser
@@ -192,6 +198,7 @@ class CassieEnv(gym.Env):
         command: tuple[float, float] | None = None,
         command_range: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 2.0), (-0.3, 0.3)),
         zero_command_prob: float = 0.1,
+        moving_start_prob: float = 0.0,
         reset_noise_scale: float = 0.02,
         physics_dt: float | str = 0.0005,
         policy_rate: float = 40.0,
@@ -221,10 +228,14 @@ class CassieEnv(gym.Env):
             if command.shape != (2,) or not np.all(np.isfinite(command)):
                 raise ValueError(f"command must be a finite (vx, vy) pair, got {command!r}")
 
+        if not 0.0 <= moving_start_prob <= 1.0:
+            raise ValueError(f"moving_start_prob must be in [0, 1], got {moving_start_prob!r}")
+
         self.learn_gains = bool(learn_gains)
         self.fixed_command = command
         self.command_range = np.asarray(command_range, dtype=np.float64)
         self.zero_command_prob = float(zero_command_prob)
+        self.moving_start_prob = float(moving_start_prob)
         self.reset_noise_scale = float(reset_noise_scale)
         self.min_pelvis_height = float(min_pelvis_height)
         self.max_tilt = float(max_tilt)
@@ -345,6 +356,10 @@ class CassieEnv(gym.Env):
         mujoco.mj_forward(self.model, d)
 
         self.command = self._sample_command(rng)
+        # Drawn only when enabled, so that the default episodes stay those of earlier versions.
+        if self.moving_start_prob > 0 and rng.random() < self.moving_start_prob:
+            d.qvel[0:2] += rng.uniform(0.0, 1.0) * self.command
+            mujoco.mj_forward(self.model, d)
         self._action = np.zeros(self.action_space.shape[0])
         self._set_gains()
         # The robot's PD acts on encoder readings: an offset encoder shifts where it holds.
