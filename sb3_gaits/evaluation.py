@@ -165,6 +165,7 @@ def evaluate_agent(
         kwargs = dict(
             trained_with,  # its gait, physics rate, reward settings; the rest is ours
             command=(float(vx), 0.0),
+            moving_start_prob=0.0,  # a training device: the bar starts every episode at rest
             dynamics_randomization=dynamics_randomization,
             max_episode_steps=steps,
         )

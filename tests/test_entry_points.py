@@ -234,6 +234,24 @@ def test_evaluate_mirror_error_of_a_constant_policy(trained, tmp_path, capsys):
         evaluate_agent(agent, mirror=True, deterministic=False)
 
 
+def test_evaluate_starts_at_rest_even_after_moving_start_training(trained, tmp_path):
+    import shutil
+
+    from sb3_gaits.evaluation import evaluate_agent
+
+    _, run = trained
+    agent = tmp_path / "CassieWalk-v0.zip"
+    shutil.copy(run / "CassieWalk-v0.zip", agent)
+    shutil.copytree(run / "CassieWalk-v0", tmp_path / "CassieWalk-v0")
+    config = tmp_path / "CassieWalk-v0" / "config.yml"
+    saved = dict(yaml.load(config.read_text(), Loader=yaml.UnsafeLoader))
+    saved["env_kwargs"] = dict(saved.get("env_kwargs") or {}, moving_start_prob=1.0)
+    config.write_text(yaml.dump(saved))
+    result = evaluate_agent(agent, speeds=[1.0], episodes=3, steps=2)
+    # A moving start would give the pelvis U[0, 1] m/s: three starts at rest are no accident.
+    assert all(abs(r.velocity[0][0]) < 0.1 for r in result.records[1.0])
+
+
 def test_evaluate_with_the_bar_reports_a_tiny_agent_as_failing(trained, capsys):
     _, run = trained
     code = cli_main(["evaluate", str(run), "--bar", "walk", "--episodes", "1", "--steps", "30"])

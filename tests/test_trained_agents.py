@@ -27,6 +27,7 @@ def test_shipped_agent_stays_up_for_400_steps(agent):
     kwargs = dict(
         training_env_kwargs(agent, env_id),  # e.g. its physics rate
         command=COMMAND.get(env_id, (0.5, 0.0)),
+        moving_start_prob=0.0,  # from rest, as in the bar's evaluation
         max_episode_steps=400,
     )
     env = make_eval_env(env_id, kwargs, agent.parent / env_id / "vecnormalize.pkl")
