@@ -8,7 +8,17 @@
   - - env
     - CassieWalk-v0
   - - env_kwargs
-    - physics_dt: 1kHz
+    - command_range: !!python/tuple
+      - !!python/tuple
+        - 0.0
+        - 1.0
+      - !!python/tuple
+        - -0.3
+        - 0.3
+      moving_start_prob: 0.5
+      physics_dt: 1kHz
+      weights:
+        cmd: 0.5
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -56,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2749046669
+    - 1130489990
   - - storage
     - null
   - - study_name
@@ -66,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_21250000_steps.zip
+    - logs/ppo_lstm/CassieWalk-v0_13/rl_model_35750000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -8,8 +8,18 @@
   - - ent_coef
     - 0.0
   - - env_kwargs
-    - foot_force_scale: 100.0
+    - command_range: !!python/tuple
+      - !!python/tuple
+        - 0.0
+        - 1.0
+      - !!python/tuple
+        - -0.3
+        - 0.3
+      foot_force_scale: 100.0
+      moving_start_prob: 0.5
       physics_dt: 1kHz
+      weights:
+        cmd: 0.5
   - - gae_lambda
     - 0.95
   - - gamma
