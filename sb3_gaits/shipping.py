@@ -83,15 +83,23 @@ def save_gif(
     seed: int = 0,
 ) -> Path:
     """A headless-rendered GIF of the agent at command (vx, 0), every other policy step
-    (20 frames per second at the default 40 Hz)."""
+    (20 frames per second at the default 40 Hz), in the env it was trained in (its physics
+    rate, ...), started at rest as in the bar's evaluation."""
     from PIL import Image
 
-    from sb3_gaits.evaluation import find_vecnormalize, make_eval_env
+    from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, training_env_kwargs
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
     model = MirrorRecurrentPPO.load(agent, device="cpu")
     width, height = size
-    kwargs = dict(command=(vx, 0.0), render_mode="rgb_array", width=width, height=height)
+    kwargs = dict(
+        training_env_kwargs(agent, env_id),
+        command=(vx, 0.0),
+        moving_start_prob=0.0,
+        render_mode="rgb_array",
+        width=width,
+        height=height,
+    )
     env = make_eval_env(env_id, kwargs, find_vecnormalize(agent, env_id))
     env.seed(seed)
     obs, state, start = env.reset(), None, np.ones(1, dtype=bool)
