@@ -400,3 +400,14 @@ def th_equal(a, b) -> bool:
     import torch as th
 
     return bool(th.equal(a.detach(), b.detach()))
+
+
+def test_a_minibatch_of_one_valid_step_does_not_turn_the_policy_nan(tmp_path):
+    # Seed 1 of the tiny configuration meets a minibatch with a single valid step at 25,856
+    # samples; normalizing its advantages by the std of one value made every parameter NaN.
+    args = tiny_train_args("CassieWalk-v0", 26_500, tmp_path, "--seed", "1", "--eval-freq", "-1")
+    assert cli_main(args) == 0
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    model = MirrorRecurrentPPO.load(tmp_path / "ppo_lstm/CassieWalk-v0_1/CassieWalk-v0.zip")
+    assert all(np.isfinite(p.detach().numpy()).all() for p in model.policy.parameters())

@@ -581,8 +581,10 @@ class MirrorRecurrentPPO(RecurrentPPO):
                 )
 
                 advantages = batch["advantages"]
-                if self.normalize_advantage:
-                    valid = advantages[mask]
+                valid = advantages[mask]
+                # A minibatch can hold a single valid step (a one-step piece at a rollout's
+                # end); the std of one value is NaN, so it is left unnormalized, as SB3 does.
+                if self.normalize_advantage and valid.numel() > 1:
                     advantages = (advantages - valid.mean()) / (valid.std() + 1e-8)
                 ratio = th.exp(log_prob - batch["old_log_prob"])
                 surrogate = th.min(
