@@ -58,7 +58,8 @@ def test_interrupted_sweep_leaves_no_processes(tmp_path):
     assert list(tmp_path.glob("runs/*/ppo_lstm")), sweep.stdout.read().decode()[-3000:]
     time.sleep(3)
     sweep.send_signal(signal.SIGINT)
-    output = sweep.communicate(timeout=120)[0].decode()
+    # Ray takes its time to stop its workers on a loaded machine (seen: over 120 s).
+    output = sweep.communicate(timeout=300)[0].decode()
     assert sweep.returncode == 130, output[-3000:]
     time.sleep(5)
     left = descendants_and_ray(os.getpid()) - before
