@@ -94,6 +94,12 @@ def training_env_kwargs(agent: Path, env_id: str) -> dict:
     return kwargs
 
 
+def replay_env_kwargs(agent: Path, env_id: str) -> dict:
+    """:func:`training_env_kwargs` without the training-only devices: every episode of an
+    evaluation, a test or a video starts at rest (``moving_start_prob=0``)."""
+    return dict(training_env_kwargs(agent, env_id), moving_start_prob=0.0)
+
+
 def resolve_agent(agent: str | Path, env_id: str | None) -> tuple[Path, str]:
     """Accept a model ``.zip`` or an rl-zoo run folder; return (zip path, env id)."""
     agent = Path(agent)
@@ -158,14 +164,13 @@ def evaluate_agent(
     except Exception as err:  # a truncated or foreign file fails in many different ways
         raise ValueError(f"cannot load agent {agent}: {type(err).__name__}: {err}") from err
     stats = find_vecnormalize(agent, env_id)
-    trained_with = training_env_kwargs(agent, env_id)
+    trained_with = replay_env_kwargs(agent, env_id)
     rows, records = [], {}
     spec = None
     for vx in speeds:
         kwargs = dict(
             trained_with,  # its gait, physics rate, reward settings; the rest is ours
             command=(float(vx), 0.0),
-            moving_start_prob=0.0,  # a training device: the bar starts every episode at rest
             dynamics_randomization=dynamics_randomization,
             max_episode_steps=steps,
         )

@@ -87,15 +87,14 @@ def save_gif(
     rate, ...), started at rest as in the bar's evaluation."""
     from PIL import Image
 
-    from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, training_env_kwargs
+    from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, replay_env_kwargs
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
     model = MirrorRecurrentPPO.load(agent, device="cpu")
     width, height = size
     kwargs = dict(
-        training_env_kwargs(agent, env_id),
+        replay_env_kwargs(agent, env_id),
         command=(vx, 0.0),
-        moving_start_prob=0.0,
         render_mode="rgb_array",
         width=width,
         height=height,

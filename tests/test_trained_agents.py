@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import sb3_gaits  # noqa: F401
-from sb3_gaits.evaluation import make_eval_env, training_env_kwargs
+from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
 from sb3_gaits.zoo import ALGO, TRAINED_AGENTS
 
 SHIPPED = sorted(TRAINED_AGENTS.glob(f"{ALGO}/*_1/*.zip"))
@@ -25,9 +25,8 @@ def test_shipped_agent_stays_up_for_400_steps(agent):
     env_id = agent.stem
     model = MirrorRecurrentPPO.load(agent, device="cpu")
     kwargs = dict(
-        training_env_kwargs(agent, env_id),  # e.g. its physics rate
+        replay_env_kwargs(agent, env_id),  # e.g. its physics rate; from rest
         command=COMMAND.get(env_id, (0.5, 0.0)),
-        moving_start_prob=0.0,  # from rest, as in the bar's evaluation
         max_episode_steps=400,
     )
     env = make_eval_env(env_id, kwargs, agent.parent / env_id / "vecnormalize.pkl")

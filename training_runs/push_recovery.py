@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import sb3_gaits  # noqa: F401  (registers the envs)
-from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, training_env_kwargs
+from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, replay_env_kwargs
 from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
 
@@ -50,9 +50,8 @@ def main() -> None:
 
     model = MirrorRecurrentPPO.load(args.checkpoint, device="cpu")
     stats = find_vecnormalize(args.checkpoint, args.env)
-    trained_with = training_env_kwargs(args.checkpoint, args.env)
-    # Only the explicit push: the run's own moving starts would blur the comparison.
-    trained_with.pop("moving_start_prob", None)
+    # From rest but for the explicit push: the run's own moving starts would blur it.
+    trained_with = replay_env_kwargs(args.checkpoint, args.env)
     for command in args.commands:
         for push in (0.0, args.push):
             kwargs = dict(trained_with, command=(command, 0.0), max_episode_steps=args.steps)
