@@ -9,7 +9,8 @@ scalars logged in that span (drawn in ``learning_curve.png``).
 
 A run resumed from an earlier snapshot is snapshotted with ``--offset N`` (the samples before
 it): the curve already in ``DEST`` keeps its rows up to N, and the new run's rows follow, so
-one CSV spans every interruption.
+one CSV spans every interruption. The curve ends at the copied checkpoint: what the run
+logged after it is left out, since a resumed run trains that span again.
 """
 
 from __future__ import annotations
@@ -77,14 +78,24 @@ def tensorboard_scalars(tb_dir: Path | None) -> dict[str, list[tuple[int, float]
     return scalars
 
 
-def learning_curve(run: Path, tb_dir: Path | None, offset: int = 0) -> list[dict]:
+def learning_curve(
+    run: Path, tb_dir: Path | None, offset: int = 0, until: int | None = None
+) -> list[dict]:
     """Rows of the learning curve: samples, mean episode reward and length, gait scalars.
 
     :param offset: samples trained before this run folder began (a resumed run).
+    :param until: leave out what was logged after this many samples (the checkpoint the
+        snapshot keeps: training past it is lost when the run resumes from it).
     """
     episodes = monitor_episodes(run)
     samples = offset + np.cumsum(episodes[:, 2]) if len(episodes) else np.zeros(0)
     scalars = tensorboard_scalars(tb_dir)
+    if until is not None:
+        kept = samples <= until
+        episodes, samples = episodes[kept], samples[kept]
+        scalars = {
+            tag: [(s, v) for s, v in values if s <= until] for tag, values in scalars.items()
+        }
     top = max(
         [
             int(samples[-1]) if len(samples) else 0,
@@ -121,7 +132,7 @@ def snapshot(
     for meta in ("args.yml", "config.yml"):
         for found in run.glob(f"*/{meta}"):
             shutil.copy2(found, dest / meta)
-    rows = learning_curve(run, Path(tb_dir) if tb_dir else None, offset)
+    rows = learning_curve(run, Path(tb_dir) if tb_dir else None, offset, until=steps)
     curve = dest / "learning_curve.csv"
     if offset > 0 and curve.is_file():
         with curve.open(newline="") as f:

@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -335,7 +336,14 @@ def test_snapshot_of_a_resumed_run_extends_the_curve(trained, tmp_path):
         writer = csv.DictWriter(f, fieldnames=["samples", "episode_length_mean"])
         writer.writeheader()
         writer.writerows(earlier)
-    assert cli_main(["snapshot", str(run), str(dest), "--offset", "100000"]) == 0
+    # A run resumed at 100,000 samples names its checkpoints by the total count.
+    resumed = tmp_path / "resumed"
+    shutil.copytree(run, resumed)
+    for name in ("rl_model_{}_steps.zip", "rl_model_vecnormalize_{}_steps.pkl"):
+        (resumed / name.format(256)).rename(resumed / name.format(100256))
+    (resumed / "rl_model_128_steps.zip").unlink()
+    assert cli_main(["snapshot", str(resumed), str(dest), "--offset", "100000"]) == 0
+    assert (dest / "rl_model_100256_steps.zip").is_file()
     rows = list(csv.DictReader((dest / "learning_curve.csv").open()))
     assert [r["samples"] for r in rows] == ["50000", "100000", "150000"]
     assert [r["episode_length_mean"] for r in rows[:2]] == ["5", "10"]
@@ -411,3 +419,18 @@ def test_a_minibatch_of_one_valid_step_does_not_turn_the_policy_nan(tmp_path):
 
     model = MirrorRecurrentPPO.load(tmp_path / "ppo_lstm/CassieWalk-v0_1/CassieWalk-v0.zip")
     assert all(np.isfinite(p.detach().numpy()).all() for p in model.policy.parameters())
+
+
+def test_learning_curve_ends_at_the_snapshot_checkpoint(tmp_path):
+    from sb3_gaits.snapshot import learning_curve
+
+    # Four episodes of 30,000 samples; training stopped (and resumes) at 60,000.
+    lines = ['#{"t_start": 0}', "r,l,t"] + [
+        f"{r},30000,{t}" for r, t in ((1, 1), (2, 2), (3, 3), (4, 4))
+    ]
+    (tmp_path / "0.monitor.csv").write_text("\n".join(lines) + "\n")
+    full = learning_curve(tmp_path, None)
+    assert [row["samples"] for row in full] == [50000, 100000, 150000]
+    kept = learning_curve(tmp_path, None, until=60000)
+    assert [row["samples"] for row in kept] == [50000, 100000]
+    assert kept[1]["episode_reward_mean"] == 2.0  # the episode at 90,000 samples is left out
