@@ -70,7 +70,25 @@ def export_agent(checkpoint: Path, env_id: str, dest_root: Path, run_meta: Path 
         found = [p for p in places if (p / meta).is_file()]
         if found:
             shutil.copy2(found[0] / meta, run / env_id / meta)
-    return run / f"{env_id}.zip"
+    agent = run / f"{env_id}.zip"
+    if (run / env_id / "args.yml").is_file():
+        _write_replay_env_kwargs(agent, env_id)
+    return agent
+
+
+def _write_replay_env_kwargs(agent: Path, env_id: str) -> None:
+    """Make the shipped ``args.yml`` carry the env an agent is replayed in: rl-zoo's enjoy
+    builds its env from ``args.yml``'s ``env_kwargs`` alone, so without this it would miss
+    ``config.yml``'s (the reward's force scale) and keep training-only devices (episodes that
+    start moving). ``config.yml`` stays as trained."""
+    import yaml
+
+    from sb3_gaits.evaluation import replay_env_kwargs
+
+    path = agent.parent / env_id / "args.yml"
+    args = yaml.load(path.read_text(), Loader=yaml.UnsafeLoader)
+    args["env_kwargs"] = replay_env_kwargs(agent, env_id)
+    path.write_text(yaml.dump(args))
 
 
 def save_gif(

@@ -359,7 +359,14 @@ def test_snapshot_without_checkpoint(tmp_path, capsys):
 def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(trained, tmp_path):
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
-    _, run = trained
+    _, trained_run = trained
+    # Trained with episodes that start moving: the shipped agent replays from rest.
+    run = tmp_path / "run"
+    shutil.copytree(trained_run, run)
+    args_path = run / "CassieWalk-v0" / "args.yml"
+    args = yaml.load(args_path.read_text(), Loader=yaml.UnsafeLoader)
+    args["env_kwargs"] = {"moving_start_prob": 0.5, "physics_dt": "1kHz"}
+    args_path.write_text(yaml.dump(args))
     checkpoint = run / "rl_model_256_steps.zip"
     dest, docs = tmp_path / "agents", tmp_path / "docs"
     common = ["--dest", str(dest), "--docs", str(docs), "--episodes", "1", "--steps", "30"]
@@ -369,6 +376,16 @@ def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(traine
     agent = dest / "ppo_lstm" / "CassieWalk-v0_1" / "CassieWalk-v0.zip"
     meta = agent.parent / "CassieWalk-v0"
     assert (meta / "vecnormalize.pkl").is_file() and (meta / "config.yml").is_file()
+    shipped_args = yaml.load((meta / "args.yml").read_text(), Loader=yaml.UnsafeLoader)
+    # What rl-zoo's enjoy builds the env from: config.yml's env_kwargs, args.yml's, from rest.
+    assert shipped_args["env_kwargs"] == {
+        **dict(yaml.load((meta / "config.yml").read_text(), Loader=yaml.UnsafeLoader))[
+            "env_kwargs"
+        ],
+        "physics_dt": "1kHz",
+        "moving_start_prob": 0.0,
+    }
+    assert shipped_args["env"] == "CassieWalk-v0"
     assert agent.stat().st_size < 0.8 * checkpoint.stat().st_size  # no optimizer state
     loaded = MirrorRecurrentPPO.load(agent)
     original = MirrorRecurrentPPO.load(checkpoint)
