@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 1130489990
+    - 1867116934
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieWalk-v0_13/rl_model_35750000_steps.zip
+    - training_runs/walk/rl_model_36500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
