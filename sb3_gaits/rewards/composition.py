@@ -44,6 +44,11 @@ class RewardWeights:
     :param standing: weight of the standing cost (multi-gait only).
     :param hop_symmetry: weight of the hop-symmetry cost (multi-gait only).
     :param beta: constant bias beta.
+
+    A step's reward lies in [beta - (bipedal + cmd + smooth [+ standing + hop_symmetry]), beta].
+    Weights that sum to more than beta allow negative rewards, and with them episodes whose
+    end pays; the walk run does this from 37.0M (``training_runs/README.md`` says how often a
+    step went below 0).
     """
 
     bipedal: float = 0.4

@@ -18,7 +18,7 @@
       moving_start_prob: 0.5
       physics_dt: 1kHz
       weights:
-        cmd: 0.5
+        cmd: 1.0
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 1867116934
+    - 1001111531
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_36500000_steps.zip
+    - training_runs/walk/rl_model_37000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

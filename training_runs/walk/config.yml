@@ -19,7 +19,7 @@
       moving_start_prob: 0.5
       physics_dt: 1kHz
       weights:
-        cmd: 0.5
+        cmd: 1.0
   - - gae_lambda
     - 0.95
   - - gamma
