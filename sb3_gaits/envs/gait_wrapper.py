@@ -48,8 +48,9 @@ class PeriodicGaitWrapper(gym.Wrapper):
     ``E[R] = beta + w_bipedal E[R_bipedal] + w_cmd R_cmd + w_smooth R_smooth`` (paper Sec. IV,
     Appendix weights; see :mod:`sb3_gaits.rewards.composition`), in [0, 1] every step with
     the default weights. Each weighted component is in ``info`` as ``reward_<name>`` and they
-    sum to the reward. The measurements use omega of the gait's swing ratio (about 1 for locomotion, 0 for standing).
-    When the inner env reports a fall or a physics error, the reward is 0.
+    sum to the reward. The measurements use omega of the gait's swing ratio (about 1 for
+    locomotion, 0 for standing). When the inner env reports a fall or a physics error, the
+    reward is 0.
 
     ``info`` also reports ``phi`` (the cycle time the step was taken at), ``foot_contact``
     (measured, per foot), ``expected_stance`` (commanded, per foot), ``commanded_offset``
