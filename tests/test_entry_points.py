@@ -236,8 +236,6 @@ def test_evaluate_mirror_error_of_a_constant_policy(trained, tmp_path, capsys):
 
 
 def test_evaluate_starts_at_rest_even_after_moving_start_training(trained, tmp_path):
-    import shutil
-
     from sb3_gaits.evaluation import evaluate_agent
 
     _, run = trained
@@ -442,9 +440,7 @@ def test_learning_curve_ends_at_the_snapshot_checkpoint(tmp_path):
     from sb3_gaits.snapshot import learning_curve
 
     # Four episodes of 30,000 samples; training stopped (and resumes) at 60,000.
-    lines = ['#{"t_start": 0}', "r,l,t"] + [
-        f"{r},30000,{t}" for r, t in ((1, 1), (2, 2), (3, 3), (4, 4))
-    ]
+    lines = ['#{"t_start": 0}', "r,l,t", *(f"{r},30000,{r}" for r in (1, 2, 3, 4))]
     (tmp_path / "0.monitor.csv").write_text("\n".join(lines) + "\n")
     full = learning_curve(tmp_path, None)
     assert [row["samples"] for row in full] == [50000, 100000, 150000]
