@@ -16,6 +16,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from sb3_gaits.envs.mirror import mirror_normalized
 from sb3_gaits.fidelity import GaitRecord, circular_mean, gait_fidelity
 from sb3_gaits.rewards import GaitSpec
 
@@ -213,7 +214,7 @@ def _run_episode(
     if mirror:
         mirror_obs = env.get_attr("observation_mirror", [0])[0]
         mirror_act = env.get_attr("action_mirror", [0])[0]
-        normalizer = env if isinstance(env, VecNormalize) else None
+        normalizer = env if isinstance(env, VecNormalize) and env.norm_obs else None
     env.seed(seed)
     obs = env.reset()
     record = GaitRecord()
@@ -221,11 +222,7 @@ def _run_episode(
     mirror_state, squared = None, []
     while True:
         if mirror:
-            # Mirror in raw units, then normalize with the same frozen statistics.
-            raw = normalizer.get_original_obs() if normalizer is not None else obs
-            mirrored = mirror_obs(raw)
-            if normalizer is not None:
-                mirrored = normalizer.normalize_obs(mirrored)
+            mirrored = mirror_normalized(mirror_obs, obs, normalizer)
             mirrored_action, mirror_state = model.predict(
                 mirrored, state=mirror_state, episode_start=start, deterministic=True
             )

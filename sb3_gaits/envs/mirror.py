@@ -7,9 +7,13 @@ applies it to numpy arrays or (through :attr:`perm` and :attr:`sign`) to torch t
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:  # only for the annotation: the maps themselves need no SB3
+    from stable_baselines3.common.vec_env import VecNormalize
 
 
 class SignedPermutation:
@@ -54,3 +58,21 @@ def swap_halves(n: int) -> SignedPermutation:
     """Swap the first and second half of a vector of even size ``n`` (left <-> right)."""
     half = n // 2
     return SignedPermutation(np.r_[half:n, 0:half], np.ones(n))
+
+
+def mirror_normalized(
+    mirror: SignedPermutation, observations: ArrayLike, normalizer: VecNormalize | None
+) -> NDArray[np.float32]:
+    """``mirror`` applied to observations that ``normalizer`` normalized (None: raw ones).
+
+    The map is defined in raw units and does not commute with per-entry normalization (each
+    leg's entries have their own running mean and variance), so the observations are
+    unnormalized, mirrored and normalized again with the same statistics. The mirror loss in
+    training and the mirror error of the evaluation both go through here, so the two measure
+    the same thing.
+    """
+    raw = normalizer.unnormalize_obs(observations) if normalizer is not None else observations
+    mirrored = mirror(raw)
+    if normalizer is not None:
+        mirrored = normalizer.normalize_obs(mirrored)
+    return np.asarray(mirrored, dtype=np.float32)

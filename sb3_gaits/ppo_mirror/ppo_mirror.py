@@ -19,6 +19,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
 
 from sb3_gaits.actor_workers import ActorWorkerVecEnv, ObservationNormalizer
+from sb3_gaits.envs.mirror import SignedPermutation, mirror_normalized
 from sb3_gaits.policies import PDGainLstmPolicy, sample_gaussian
 
 
@@ -150,7 +151,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
         self.mirror_gradient = bool(mirror_gradient)
         self.trajectories_per_batch = int(trajectories_per_batch)
         self.max_trajectory_length = int(max_trajectory_length)
-        self._mirror_tensors: tuple[th.Tensor, ...] | None = None
+        self._mirror_maps_cache: tuple[SignedPermutation, th.Tensor, th.Tensor] | None = None
         self.continue_sample_count = False
         super().__init__(
             policy,
@@ -198,12 +199,12 @@ class MirrorRecurrentPPO(RecurrentPPO):
         )
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_mirror_tensors", "continue_sample_count"]
+        return [*super()._excluded_save_params(), "_mirror_maps_cache", "continue_sample_count"]
 
     # --- mirror maps -----------------------------------------------------------------------------
-    def _mirror_maps(self) -> tuple[th.Tensor, ...]:
-        """(obs perm, obs sign, action perm, action sign) from the env, fetched once."""
-        if self._mirror_tensors is None:
+    def _mirror_maps(self) -> tuple[SignedPermutation, th.Tensor, th.Tensor]:
+        """(observation map, action perm, action sign) from the env, fetched once."""
+        if self._mirror_maps_cache is None:
             try:
                 obs_map = self.env.get_attr("observation_mirror", [0])[0]
                 act_map = self.env.get_attr("action_mirror", [0])[0]
@@ -213,27 +214,19 @@ class MirrorRecurrentPPO(RecurrentPPO):
                     "maps (the sb3_gaits Cassie envs have them); set mirror_coef=0 for "
                     "other envs"
                 ) from err
-            self._mirror_tensors = tuple(
-                th.as_tensor(x, device=self.device)
-                for x in (
-                    obs_map.perm,
-                    obs_map.sign.astype(np.float32),
-                    act_map.perm,
-                    act_map.sign.astype(np.float32),
-                )
+            self._mirror_maps_cache = (
+                obs_map,
+                th.as_tensor(act_map.perm, device=self.device),
+                th.as_tensor(act_map.sign.astype(np.float32), device=self.device),
             )
-        return self._mirror_tensors
+        return self._mirror_maps_cache
 
     def _mirrored_observations(self, observations: np.ndarray) -> np.ndarray:
-        """Mirror a (n_steps, n_envs, obs_dim) buffer in raw units, then normalize again."""
-        obs_perm, obs_sign, _, _ = self._mirror_maps()
+        """Mirror a (n_steps, n_envs, obs_dim) buffer of normalized observations."""
+        obs_map, _, _ = self._mirror_maps()
         vec_normalize = self.get_vec_normalize_env()
         normalized = isinstance(vec_normalize, VecNormalize) and vec_normalize.norm_obs
-        raw = vec_normalize.unnormalize_obs(observations) if normalized else observations
-        mirrored = raw[..., obs_perm.cpu().numpy()] * obs_sign.cpu().numpy()
-        if normalized:
-            mirrored = vec_normalize.normalize_obs(mirrored)
-        return mirrored.astype(np.float32)
+        return mirror_normalized(obs_map, observations, vec_normalize if normalized else None)
 
     # --- rollouts --------------------------------------------------------------------------------
     def collect_rollouts(
@@ -548,7 +541,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
         use_mirror = self.mirror_coef > 0
         if use_mirror:
             mirrored_obs = tensor(self._mirrored_observations(buffer.observations))
-            _, _, act_perm, act_sign = self._mirror_maps()
+            _, act_perm, act_sign = self._mirror_maps()
         fresh = tensor(index.starts_episode.astype(np.float32))
 
         logs: dict[str, list[float]] = {
