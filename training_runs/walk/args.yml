@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3976692288
+    - 3592055766
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_42750000_steps.zip
+    - training_runs/walk/rl_model_44500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
