@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3592055766
+    - 1579494101
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_44500000_steps.zip
+    - training_runs/walk/rl_model_51500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
