@@ -214,7 +214,7 @@ def _run_episode(
     if mirror:
         mirror_obs = env.get_attr("observation_mirror", [0])[0]
         mirror_act = env.get_attr("action_mirror", [0])[0]
-        normalizer = env if isinstance(env, VecNormalize) and env.norm_obs else None
+        normalizer = env if isinstance(env, VecNormalize) else None
     env.seed(seed)
     obs = env.reset()
     record = GaitRecord()

@@ -37,3 +37,6 @@ def test_mirror_normalized_mirrors_in_raw_units():
     # Mirroring the normalized vector directly would be a different (wrong) observation.
     assert not np.allclose(mirror(normalized), got, atol=0.1)
     np.testing.assert_allclose(mirror_normalized(mirror, raw, None), mirror(raw), atol=1e-6)
+    # A VecNormalize that leaves observations alone passes them through as raw ones.
+    venv.norm_obs = False
+    np.testing.assert_allclose(mirror_normalized(mirror, raw, venv), mirror(raw), atol=1e-6)

@@ -63,7 +63,10 @@ def swap_halves(n: int) -> SignedPermutation:
 def mirror_normalized(
     mirror: SignedPermutation, observations: ArrayLike, normalizer: VecNormalize | None
 ) -> NDArray[np.float32]:
-    """``mirror`` applied to observations that ``normalizer`` normalized (None: raw ones).
+    """``mirror`` applied to observations that ``normalizer`` normalized.
+
+    ``normalizer`` None means raw observations. A ``VecNormalize`` with ``norm_obs=False``
+    needs no special case: its ``normalize_obs`` and ``unnormalize_obs`` return them as they are.
 
     The map is defined in raw units and does not commute with per-entry normalization (each
     leg's entries have their own running mean and variance), so the observations are

@@ -224,9 +224,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
     def _mirrored_observations(self, observations: np.ndarray) -> np.ndarray:
         """Mirror a (n_steps, n_envs, obs_dim) buffer of normalized observations."""
         obs_map, _, _ = self._mirror_maps()
-        vec_normalize = self.get_vec_normalize_env()
-        normalized = isinstance(vec_normalize, VecNormalize) and vec_normalize.norm_obs
-        return mirror_normalized(obs_map, observations, vec_normalize if normalized else None)
+        return mirror_normalized(obs_map, observations, self.get_vec_normalize_env())
 
     # --- rollouts --------------------------------------------------------------------------------
     def collect_rollouts(
