@@ -11,7 +11,7 @@
     - command_range: !!python/tuple
       - !!python/tuple
         - 0.0
-        - 1.0
+        - 1.6
       - !!python/tuple
         - -0.3
         - 0.3
@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 1579494101
+    - 4042695004
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_51500000_steps.zip
+    - training_runs/walk/rl_model_53250000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
