@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 4042695004
+    - 1334261847
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_53250000_steps.zip
+    - training_runs/walk/rl_model_60000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
