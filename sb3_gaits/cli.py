@@ -64,6 +64,19 @@ def _snapshot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _warm_start(args: argparse.Namespace) -> int:
+    from sb3_gaits.warm_start import warm_start
+    from sb3_gaits.zoo import gait_env_id
+
+    try:
+        out = warm_start(args.checkpoint, gait_env_id(args.gait), args.dest, args.from_env)
+    except ValueError as err:
+        print(f"sb3-gaits warm-start: {err}", file=sys.stderr)
+        return 2
+    print(out)
+    return 0
+
+
 def _ship(args: argparse.Namespace) -> int:
     from sb3_gaits.shipping import DOCS_AGENTS, ship
     from sb3_gaits.zoo import TRAINED_AGENTS
@@ -193,6 +206,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="samples trained before this run folder began (resumed runs)",
     )
     snap.set_defaults(handler=_snapshot)
+
+    warm = commands.add_parser(
+        "warm-start",
+        help="prepare a checkpoint of one gait as the start of training another",
+        description="Copy a single-gait checkpoint so that sb3_gaits.train --gait GAIT -i "
+        "DEST/rl_model_0_steps.zip trains it on another gait: the VecNormalize means of the "
+        "phase-ratio inputs are shifted so the new gait's ratios normalize as the old one's "
+        "did, and the sample count starts again at 0.",
+    )
+    warm.add_argument("checkpoint", help="rl_model_<N>_steps.zip with its VecNormalize beside it")
+    warm.add_argument("dest", help="folder to write rl_model_0_steps.zip and its statistics to")
+    warm.add_argument("--gait", required=True, help="the gait to train next (e.g. hop)")
+    warm.add_argument("--from-env", help="env id of the checkpoint (default: its args.yml)")
+    warm.set_defaults(handler=_warm_start)
 
     ship = commands.add_parser(
         "ship",

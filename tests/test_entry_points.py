@@ -447,3 +447,60 @@ def test_learning_curve_ends_at_the_snapshot_checkpoint(tmp_path):
     kept = learning_curve(tmp_path, None, until=60000)
     assert [row["samples"] for row in kept] == [50000, 100000]
     assert kept[1]["episode_reward_mean"] == 2.0  # the episode at 90,000 samples is left out
+
+
+def _normalized_reset(env_id: str, stats: Path):
+    """The first observation of ``env_id`` under frozen ``stats``, and the env's layout."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    venv = VecNormalize.load(str(stats), DummyVecEnv([lambda: gym.make(env_id)]))
+    venv.training = False
+    venv.seed(0)
+    obs = venv.reset()[0]
+    layout = venv.venv.envs[0].get_wrapper_attr("observation_layout")
+    venv.close()
+    return obs, layout
+
+
+def test_warm_start_moves_a_walk_checkpoint_to_hop(trained, tmp_path):
+    import torch
+
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    _, run = trained
+    source = run / "rl_model_256_steps.zip"
+    dest = tmp_path / "hop"
+    assert cli_main(["warm-start", str(source), str(dest), "--gait", "hop"]) == 0
+    new = dest / "rl_model_0_steps.zip"
+    walk, layout = _normalized_reset("CassieWalk-v0", run / "rl_model_vecnormalize_256_steps.pkl")
+    hop, _ = _normalized_reset("CassieHop-v0", dest / "rl_model_vecnormalize_0_steps.pkl")
+    # Hop's ratios (0.5, 0.5) reach the policy as walk's (0.4, 0.6) did under the old statistics.
+    np.testing.assert_allclose(hop[layout["ratios"]], walk[layout["ratios"]], atol=1e-4)
+    unshifted, _ = _normalized_reset("CassieHop-v0", run / "rl_model_vecnormalize_256_steps.pkl")
+    assert np.abs(unshifted[layout["ratios"]] - walk[layout["ratios"]]).max() > 0.05
+    # Same weights, sample count back to 0, and hop training resumes from it counting from 0.
+    model, original = MirrorRecurrentPPO.load(new), MirrorRecurrentPPO.load(source)
+    assert model.num_timesteps == 0 and original.num_timesteps == 256
+    for name, tensor in original.policy.state_dict().items():
+        assert torch.equal(model.policy.state_dict()[name], tensor), name
+    logs = tmp_path / "logs"
+    cli_main(tiny_train_args("CassieHop-v0", 128, str(logs), "--save-freq", "128", "-i", str(new)))
+    assert (logs / "ppo_lstm" / "CassieHop-v0_1" / "rl_model_128_steps.zip").is_file()
+
+
+def test_warm_start_refuses_what_it_cannot_move(trained, tmp_path, capsys):
+    from sb3_gaits.warm_start import warm_start
+
+    _, run = trained
+    source = run / "rl_model_256_steps.zip"
+    assert cli_main(["warm-start", str(source), str(tmp_path), "--gait", "hopp"]) == 2
+    assert "unknown gait 'hopp'" in capsys.readouterr().err
+    lone = tmp_path / "lone" / "rl_model_256_steps.zip"
+    lone.parent.mkdir()
+    shutil.copy(source, lone)
+    assert cli_main(["warm-start", str(lone), str(tmp_path), "--gait", "hop"]) == 2
+    assert "rl_model_vecnormalize_256_steps.pkl does not exist" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="single-gait"):
+        warm_start(source, "CassieMultiGait-v0", tmp_path / "multi")
+    assert not (tmp_path / "multi").exists()

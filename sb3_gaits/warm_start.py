@@ -1,0 +1,146 @@
+"""``sb3-gaits warm-start CHECKPOINT DEST --gait NAME``: begin a new gait from a trained one.
+
+A hop policy need not learn to balance and step from scratch: it can start from a walk
+checkpoint, since every single-gait env has the same observation and action spaces and the
+gaits differ only in the gait block of the observation (phase ratios and clocks). Two things
+stand in the way of a plain ``-i``, and this module removes both:
+
+- The ``VecNormalize`` statistics. A single-gait env's phase ratios are constants, so their
+  running variance is ~0 and any other gait's ratios normalize to the clip value (+-10): the
+  new gait would start with inputs the policy has never seen. The ratio entries' means are
+  shifted by the difference of the two gaits' ratios, so that the new gait's ratios normalize
+  to exactly what the old one's did; every other statistic is kept. The clocks need nothing:
+  sines of a uniform phase have the same statistics in every gait. The policy then tells the
+  new gait by its clocks (in phase for hop) and period, which is all a single-gait policy needs.
+- The sample count. Checkpoints, TensorBoard curves and the "samples to the bar" figure of the
+  new run should count the new gait's samples, so the copy starts at 0 (the weights and the
+  optimizer state are kept).
+
+The result, ``DEST/rl_model_0_steps.zip`` with its statistics beside it, is resumed with
+``python -m sb3_gaits.train --gait NAME -i DEST/rl_model_0_steps.zip ...``. Envs whose gait
+changes every episode (``CassieMultiGait-v0``) are refused: their ratios vary, so a shift of
+constant statistics is the wrong transformation for them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+
+WARM_START_NAME = "rl_model_0_steps.zip"
+
+
+def training_env_id(agent: Path) -> str:
+    """The env id a checkpoint was trained on, from rl-zoo's ``args.yml`` beside it (a
+    snapshot folder) or in the run folder's ``<env id>/`` subfolder."""
+    import yaml
+
+    for path in (agent.parent / "args.yml", *sorted(agent.parent.glob("*/args.yml"))):
+        if path.is_file():
+            saved = dict(yaml.load(path.read_text(), Loader=yaml.UnsafeLoader))
+            if saved.get("env"):
+                return str(saved["env"])
+    raise ValueError(
+        f"cannot tell which env {agent.name} was trained on (no args.yml beside it): "
+        "pass the source env id"
+    )
+
+
+def _gait_wrapper(env: gym.Env):
+    from sb3_gaits.envs.gait_wrapper import PeriodicGaitWrapper
+
+    layer = env
+    while not isinstance(layer, PeriodicGaitWrapper):
+        if not hasattr(layer, "env"):
+            raise ValueError(f"{env.spec.id if env.spec else env} has no gait layer")
+        layer = layer.env
+    return layer
+
+
+def shifted_ratio_statistics(stats, source_wrapper, target_wrapper) -> None:
+    """Shift ``stats.obs_rms.mean`` (a ``VecNormalize``) in place on the phase-ratio entries so
+    that ``target_wrapper``'s ratios normalize as ``source_wrapper``'s did."""
+    from sb3_gaits.envs.multi_gait import MultiGaitWrapper
+
+    for wrapper in (source_wrapper, target_wrapper):
+        if isinstance(wrapper, MultiGaitWrapper):
+            raise ValueError(
+                "warm starts go between single-gait envs (CassieWalk-v0, CassieHop-v0, ...): "
+                "a multi-gait env's phase ratios vary, so shifting constant statistics is wrong"
+            )
+    source_layout = source_wrapper.observation_layout
+    target_layout = target_wrapper.observation_layout
+    if list(source_layout) != list(target_layout):
+        raise ValueError(
+            f"the two gaits' observations differ in layout ({dict(source_layout)} against "
+            f"{dict(target_layout)}): only gaits with the same number of phases per foot can "
+            "share a policy"
+        )
+    ratios = source_layout["ratios"]
+    shift = target_wrapper.gait.ratios.ravel() - source_wrapper.gait.ratios.ravel()
+    stats.obs_rms.mean[ratios] += shift
+
+
+def warm_start(
+    checkpoint: str | Path,
+    target_env_id: str,
+    dest: str | Path,
+    source_env_id: str | None = None,
+) -> Path:
+    """Write ``dest/rl_model_0_steps.zip`` and its ``VecNormalize`` statistics: the policy of
+    ``checkpoint`` (an ``rl_model_<N>_steps.zip`` with its statistics beside it), ready to be
+    trained on ``target_env_id`` with ``-i`` from a sample count of 0.
+
+    :param checkpoint: the source checkpoint.
+    :param target_env_id: the single-gait env to train next (e.g. ``CassieHop-v0``).
+    :param dest: folder to write (created).
+    :param source_env_id: the env the checkpoint was trained on; default: from its
+        ``args.yml``.
+    :return: the path of the new checkpoint.
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    import sb3_gaits  # noqa: F401  (registers the envs)
+    from sb3_gaits.evaluation import training_env_kwargs
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+    from sb3_gaits.zoo import checkpoint_stats_path
+
+    checkpoint = Path(checkpoint)
+    stats_path = checkpoint_stats_path(checkpoint)
+    for path in (checkpoint, stats_path):
+        if not path.is_file():
+            raise ValueError(
+                f"{path} does not exist (a warm start needs the checkpoint and its "
+                "VecNormalize statistics, rl_model_vecnormalize_<N>_steps.pkl)"
+            )
+    if target_env_id not in gym.registry:
+        raise ValueError(f"unknown env id {target_env_id!r}")
+    source_env_id = source_env_id or training_env_id(checkpoint)
+    source = gym.make(source_env_id, **training_env_kwargs(checkpoint, source_env_id))
+    target = DummyVecEnv([lambda: gym.make(target_env_id)])
+    try:
+        if source.observation_space != target.observation_space or (
+            source.action_space != target.action_space
+        ):
+            raise ValueError(
+                f"{source_env_id} and {target_env_id} have different observation or action "
+                "spaces: a policy cannot move between them"
+            )
+        # Loaded onto the target env (this checks the spaces the statistics were made for).
+        stats = VecNormalize.load(str(stats_path), target)
+        shifted_ratio_statistics(stats, _gait_wrapper(source), _gait_wrapper(target.envs[0]))
+    finally:
+        source.close()
+        target.close()
+    try:
+        model = MirrorRecurrentPPO.load(checkpoint, device="cpu")
+    except Exception as err:  # a truncated or foreign file fails in many different ways
+        raise ValueError(f"cannot load {checkpoint}: {type(err).__name__}: {err}") from err
+    model.num_timesteps = 0
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    out = dest / WARM_START_NAME
+    model.save(out)
+    stats.save(str(checkpoint_stats_path(out)))
+    return out
