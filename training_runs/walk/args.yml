@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 1334261847
+    - 2767581586
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_60000000_steps.zip
+    - training_runs/walk/rl_model_62750000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
