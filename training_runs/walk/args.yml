@@ -28,7 +28,7 @@
   - - gym_packages
     - - sb3_gaits
   - - hyperparams
-    - null
+    - learning_rate: 5.0e-05
   - - log_folder
     - logs
   - - log_interval
@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2767581586
+    - 3733273179
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_62750000_steps.zip
+    - logs/ppo_lstm/CassieWalk-v0_1/rl_model_65500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -25,7 +25,7 @@
   - - gamma
     - 0.99
   - - learning_rate
-    - 0.0001
+    - 5.0e-05
   - - max_grad_norm
     - 0.5
   - - max_trajectory_length
