@@ -11,7 +11,7 @@
     - command_range: !!python/tuple
       - !!python/tuple
         - 0.0
-        - 1.6
+        - 2.0
       - !!python/tuple
         - -0.3
         - 0.3
@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3733273179
+    - 772186977
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieWalk-v0_1/rl_model_65500000_steps.zip
+    - logs/ppo_lstm/CassieWalk-v0_2/rl_model_67250000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -11,7 +11,7 @@
     - command_range: !!python/tuple
       - !!python/tuple
         - 0.0
-        - 1.6
+        - 2.0
       - !!python/tuple
         - -0.3
         - 0.3
