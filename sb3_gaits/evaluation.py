@@ -80,16 +80,14 @@ def training_env_kwargs(agent: Path, env_id: str) -> dict:
     """The env keyword arguments ``agent`` was trained with, from the rl-zoo files beside it
     (``config.yml``'s ``env_kwargs``, then ``args.yml``'s ``--env-kwargs`` on top); ``{}``
     when there are none."""
-    import yaml
+    from sb3_gaits.zoo import read_zoo_yaml
 
     kwargs: dict = {}
     for folder in (agent.parent / env_id, agent.parent):
         for name in ("config.yml", "args.yml"):
             path = folder / name
             if path.is_file():
-                # rl-zoo writes these files as (key, value) pairs of an OrderedDict.
-                saved = dict(yaml.load(path.read_text(), Loader=yaml.UnsafeLoader))
-                kwargs.update(saved.get("env_kwargs") or {})
+                kwargs.update(read_zoo_yaml(path).get("env_kwargs") or {})
         if kwargs:
             break
     return kwargs

@@ -34,13 +34,11 @@ WARM_START_NAME = "rl_model_0_steps.zip"
 def training_env_id(agent: Path) -> str:
     """The env id a checkpoint was trained on, from rl-zoo's ``args.yml`` beside it (a
     snapshot folder) or in the run folder's ``<env id>/`` subfolder."""
-    import yaml
+    from sb3_gaits.zoo import read_zoo_yaml
 
     for path in (agent.parent / "args.yml", *sorted(agent.parent.glob("*/args.yml"))):
-        if path.is_file():
-            saved = dict(yaml.load(path.read_text(), Loader=yaml.UnsafeLoader))
-            if saved.get("env"):
-                return str(saved["env"])
+        if path.is_file() and (env_id := read_zoo_yaml(path).get("env")):
+            return str(env_id)
     raise ValueError(
         f"cannot tell which env {agent.name} was trained on (no args.yml beside it): "
         "pass the source env id"

@@ -19,6 +19,14 @@ CONF_FILE = REPO_ROOT / "zoo_configs" / f"{ALGO}.yml"
 TRAINED_AGENTS = REPO_ROOT / "trained_agents"
 
 
+def read_zoo_yaml(path: Path) -> dict:
+    """An rl-zoo ``args.yml`` or ``config.yml`` as a dict (rl-zoo writes them as the (key,
+    value) pairs of an OrderedDict, which only yaml's unsafe loader reads)."""
+    import yaml
+
+    return dict(yaml.load(path.read_text(), Loader=yaml.UnsafeLoader))
+
+
 def checkpoint_stats_path(agent: str | Path) -> Path:
     """The ``VecNormalize`` statistics saved beside a checkpoint ``rl_model_<N>_steps.zip``."""
     agent = Path(agent)

@@ -451,11 +451,9 @@ def test_learning_curve_ends_at_the_snapshot_checkpoint(tmp_path):
 
 def _normalized_reset(env_id: str, stats: Path):
     """The first observation of ``env_id`` under frozen ``stats``, and the env's layout."""
-    import gymnasium as gym
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from sb3_gaits.evaluation import make_eval_env
 
-    venv = VecNormalize.load(str(stats), DummyVecEnv([lambda: gym.make(env_id)]))
-    venv.training = False
+    venv = make_eval_env(env_id, {}, stats)
     venv.seed(0)
     obs = venv.reset()[0]
     layout = venv.venv.envs[0].get_wrapper_attr("observation_layout")
