@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 772186977
+    - 1343063068
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieWalk-v0_2/rl_model_67250000_steps.zip
+    - training_runs/walk/rl_model_69000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
