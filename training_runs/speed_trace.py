@@ -13,11 +13,21 @@ from __future__ import annotations
 
 import argparse
 
+import gymnasium as gym
 import numpy as np
 
-from sb3_gaits.evaluation import evaluate_agent
+import sb3_gaits  # noqa: F401  (registers the envs)
+from sb3_gaits.evaluation import evaluate_agent, replay_env_kwargs, resolve_agent
 
-POLICY_RATE = 40  # policy steps per second of the Cassie envs
+
+def policy_steps_per_second(agent, env_id: str) -> int:
+    """The policy rate the agent runs at: its env's ``render_fps`` under the keyword arguments
+    it was trained with (a ``policy_rate`` among them, if any)."""
+    agent, env_id = resolve_agent(agent, env_id)
+    env = gym.make(env_id, **replay_env_kwargs(agent, env_id))
+    rate = round(env.unwrapped.metadata["render_fps"])
+    env.close()
+    return rate
 
 
 def main() -> None:
@@ -32,13 +42,12 @@ def main() -> None:
     result = evaluate_agent(
         args.checkpoint, env_id=args.env, speeds=(args.vx,), episodes=args.episodes
     )
-    skip = int(args.settle * POLICY_RATE)
+    rate = policy_steps_per_second(args.checkpoint, args.env)
+    skip = int(args.settle * rate)
     print(f"commanded vx {args.vx} m/s; mean vx of each second, then mean |vx err|")
     for seed, record in enumerate(result.records[args.vx]):
         vx = np.array(record.velocity)[:, 0]
-        seconds = " ".join(
-            f"{vx[i : i + POLICY_RATE].mean():.2f}" for i in range(0, len(vx), POLICY_RATE)
-        )
+        seconds = " ".join(f"{vx[i : i + rate].mean():.2f}" for i in range(0, len(vx), rate))
         error = np.abs(vx - args.vx)
         late = f"{error[skip:].mean():.3f}" if len(vx) > skip else "-"
         fell = " (fell)" if record.fell else ""
