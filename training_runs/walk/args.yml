@@ -15,7 +15,7 @@
       - !!python/tuple
         - -0.3
         - 0.3
-      moving_start_prob: 0.5
+      moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
         cmd: 1.0
@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 1343063068
+    - 600767543
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_69000000_steps.zip
+    - training_runs/walk/rl_model_77500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

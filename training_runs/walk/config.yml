@@ -16,7 +16,7 @@
         - -0.3
         - 0.3
       foot_force_scale: 100.0
-      moving_start_prob: 0.5
+      moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
         cmd: 1.0
