@@ -77,6 +77,20 @@ def _warm_start(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rescale_targets(args: argparse.Namespace) -> int:
+    from sb3_gaits.warm_start import rescale_targets
+
+    try:
+        out = rescale_targets(args.checkpoint, args.dest, args.target_scale, args.from_env)
+    except ValueError as err:
+        print(f"sb3-gaits rescale-targets: {err}", file=sys.stderr)
+        return 2
+    scale = ",".join(f"{x:g}" for x in args.target_scale)
+    print(out)
+    print(f'train it on with -i {out} --env-kwargs target_scale:"({scale})"')
+    return 0
+
+
 def _ship(args: argparse.Namespace) -> int:
     from sb3_gaits.shipping import DOCS_AGENTS, ship
     from sb3_gaits.zoo import TRAINED_AGENTS
@@ -220,6 +234,29 @@ def build_parser() -> argparse.ArgumentParser:
     warm.add_argument("--gait", required=True, help="the gait to train next (e.g. hop)")
     warm.add_argument("--from-env", help="env id of the checkpoint (default: its args.yml)")
     warm.set_defaults(handler=_warm_start)
+
+    rescale = commands.add_parser(
+        "rescale-targets",
+        help="move a checkpoint to a wider (or narrower) PD target range",
+        description="Copy a checkpoint so that, in an env built with the new target_scale, it "
+        "commands the same targets as before wherever it did not saturate: the action head's "
+        "target rows and their fixed log std are rescaled, the sample count is kept. Train on "
+        'with -i DEST/<same name> and --env-kwargs target_scale:"(...)".',
+    )
+    rescale.add_argument(
+        "checkpoint", help="rl_model_<N>_steps.zip with its VecNormalize beside it"
+    )
+    rescale.add_argument("dest", help="folder to write the rescaled checkpoint and statistics to")
+    rescale.add_argument(
+        "--target-scale",
+        required=True,
+        type=float,
+        nargs=5,
+        metavar=("HIP_ROLL", "HIP_YAW", "HIP_PITCH", "KNEE", "FOOT"),
+        help="new target range of each leg's motors, rad (default env: 0.4 0.4 1 1 1)",
+    )
+    rescale.add_argument("--from-env", help="env id of the checkpoint (default: its args.yml)")
+    rescale.set_defaults(handler=_rescale_targets)
 
     ship = commands.add_parser(
         "ship",

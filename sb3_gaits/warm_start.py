@@ -20,10 +20,14 @@ The result, ``DEST/rl_model_0_steps.zip`` with its statistics beside it, is resu
 ``python -m sb3_gaits.train --gait NAME -i DEST/rl_model_0_steps.zip ...``. Envs whose gait
 changes every episode (``CassieMultiGait-v0``) are refused: their ratios vary, so a shift of
 constant statistics is the wrong transformation for them.
+
+``sb3-gaits rescale-targets CHECKPOINT DEST --target-scale ...`` (:func:`rescale_targets`) moves
+a checkpoint to an env with another PD target range, keeping what the policy commands.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import gymnasium as gym
@@ -141,4 +145,89 @@ def warm_start(
     out = dest / WARM_START_NAME
     model.save(out)
     stats.save(str(checkpoint_stats_path(out)))
+    return out
+
+
+def rescale_targets(
+    checkpoint: str | Path,
+    dest: str | Path,
+    target_scale: Sequence[float],
+    source_env_id: str | None = None,
+) -> Path:
+    """Write ``dest/<checkpoint's name>`` and its ``VecNormalize`` statistics: the policy of
+    ``checkpoint`` with its target outputs rescaled for an env built with ``target_scale``.
+
+    Under the new scale the rescaled policy commands the same mean targets and the same target
+    noise in rad as the old one did, wherever its mean was inside [-1, 1]; where the old mean
+    lay beyond +-1 (and the env clipped it), the new one reaches further, which is what widening
+    a range is for. The action head's target rows (weights and bias) are multiplied by
+    old / new scale, the fixed log std of those rows is shifted by log(old / new), and Adam's
+    moment estimates of the rescaled parameters follow (the gradient of a parameter multiplied
+    by r is divided by r). Everything else, the sample count among it, is kept: training goes on
+    with ``-i`` and ``--env-kwargs target_scale:...``.
+
+    :param checkpoint: the source checkpoint, ``rl_model_<N>_steps.zip`` with its statistics
+        beside it.
+    :param dest: folder to write (created); it must not be the checkpoint's own folder.
+    :param target_scale: the new target range of each leg's five motors (hip roll, hip yaw,
+        hip pitch, knee, foot), rad.
+    :param source_env_id: the env the checkpoint was trained on; default: from its
+        ``args.yml``. Its old scale is the ``target_scale`` it was trained with (from the rl-zoo
+        files beside it), else the env's default.
+    :return: the path of the new checkpoint.
+    """
+    import shutil
+
+    import numpy as np
+    import torch as th
+
+    from sb3_gaits.envs.cassie import LEG_TARGET_SCALE
+    from sb3_gaits.evaluation import training_env_kwargs
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+    from sb3_gaits.zoo import checkpoint_stats_path
+
+    checkpoint = Path(checkpoint)
+    stats_path = checkpoint_stats_path(checkpoint)
+    for path in (checkpoint, stats_path):
+        if not path.is_file():
+            raise ValueError(
+                f"{path} does not exist (rescaling needs the checkpoint and its "
+                "VecNormalize statistics, rl_model_vecnormalize_<N>_steps.pkl)"
+            )
+    dest = Path(dest)
+    if dest.resolve() == checkpoint.parent.resolve():
+        raise ValueError(f"dest {dest} is the checkpoint's own folder: pick another")
+    new = np.asarray(target_scale, dtype=np.float64)
+    if new.shape != (5,) or not np.all(np.isfinite(new) & (new > 0)):
+        raise ValueError(
+            "target_scale must be 5 finite positive ranges in rad (hip roll, hip yaw, hip "
+            f"pitch, knee, foot), got {target_scale!r}"
+        )
+    source_env_id = source_env_id or training_env_id(checkpoint)
+    old = np.asarray(
+        training_env_kwargs(checkpoint, source_env_id).get("target_scale", LEG_TARGET_SCALE),
+        dtype=np.float64,
+    )
+    try:
+        model = MirrorRecurrentPPO.load(checkpoint, device="cpu")
+    except Exception as err:  # a truncated or foreign file fails in many different ways
+        raise ValueError(f"cannot load {checkpoint}: {type(err).__name__}: {err}") from err
+    policy = model.policy
+    if policy.action_space.shape[0] < 10:
+        raise ValueError(f"{checkpoint}'s policy has no 10 target outputs to rescale")
+    ratio = th.as_tensor(np.tile(old / new, 2), dtype=policy.log_std.dtype)
+    head = policy.action_net
+    optimizer_state = policy.optimizer.state
+    with th.no_grad():
+        for param, r in ((head.weight, ratio[:, None]), (head.bias, ratio)):
+            param[:10] *= r
+            moments = optimizer_state.get(param, {})
+            if "exp_avg" in moments:
+                moments["exp_avg"][:10] /= r
+                moments["exp_avg_sq"][:10] /= r**2
+        policy.log_std[:10] += th.log(ratio)
+    dest.mkdir(parents=True, exist_ok=True)
+    out = dest / checkpoint.name
+    model.save(out)
+    shutil.copy(stats_path, checkpoint_stats_path(out))
     return out

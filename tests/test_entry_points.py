@@ -502,3 +502,72 @@ def test_warm_start_refuses_what_it_cannot_move(trained, tmp_path, capsys):
     with pytest.raises(ValueError, match="single-gait"):
         warm_start(source, "CassieMultiGait-v0", tmp_path / "multi")
     assert not (tmp_path / "multi").exists()
+
+
+def test_rescale_targets_keeps_the_commanded_targets(trained, tmp_path):
+
+    from sb3_gaits.envs.cassie import TARGET_SCALE
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    _, run = trained
+    source = run / "rl_model_256_steps.zip"
+    dest = tmp_path / "wide_knee"
+    leg_scale = (0.4, 0.4, 1.0, 1.5, 1.0)
+    argv = ["rescale-targets", str(source), str(dest), "--target-scale", *map(str, leg_scale)]
+    assert cli_main(argv) == 0
+    new_path = dest / "rl_model_256_steps.zip"
+    assert (dest / "rl_model_vecnormalize_256_steps.pkl").is_file()
+    old, new = MirrorRecurrentPPO.load(source), MirrorRecurrentPPO.load(new_path)
+    assert new.num_timesteps == old.num_timesteps == 256
+    # The same mean targets and target noise in rad, under each one's own scale.
+    new_scale = np.tile(leg_scale, 2)
+    obs = np.random.default_rng(0).normal(size=(20, *old.observation_space.shape))
+    old_mean, _ = old.predict(obs.astype(np.float32), deterministic=True)
+    new_mean, _ = new.predict(obs.astype(np.float32), deterministic=True)
+    assert np.abs(old_mean[:, :10]).max() < 1  # nothing clipped, so all of it must agree
+    np.testing.assert_allclose(
+        new_mean[:, :10] * new_scale, old_mean[:, :10] * TARGET_SCALE, atol=1e-6
+    )
+    np.testing.assert_allclose(new_mean[:, 10:], old_mean[:, 10:], atol=1e-6)
+    old_std, new_std = (m.policy.log_std.detach().exp().numpy() for m in (old, new))
+    np.testing.assert_allclose(new_std[:10] * new_scale, old_std[:10] * TARGET_SCALE, rtol=1e-6)
+    # Adam's first moment of the knee rows is divided by old / new scale = 2 / 3.
+    old_avg, new_avg = (
+        m.policy.optimizer.state[m.policy.action_net.bias]["exp_avg"].numpy() for m in (old, new)
+    )
+    np.testing.assert_allclose(new_avg[[3, 8]], old_avg[[3, 8]] * 1.5, rtol=1e-6)
+    # Training goes on from it under the new scale, counting on from 256.
+    logs = tmp_path / "logs"
+    kwargs = f"target_scale:{leg_scale!r}".replace(" ", "")
+    cli_main(
+        tiny_train_args(
+            "CassieWalk-v0",
+            128,
+            str(logs),
+            "--save-freq",
+            "128",
+            "-i",
+            str(new_path),
+            "--env-kwargs",
+            kwargs,
+        )
+    )
+    assert (logs / "ppo_lstm" / "CassieWalk-v0_1" / "rl_model_384_steps.zip").is_file()
+
+
+def test_rescale_targets_refuses_bad_input(trained, tmp_path, capsys):
+    from sb3_gaits.warm_start import rescale_targets
+
+    _, run = trained
+    source = run / "rl_model_256_steps.zip"
+    scale = ["0.4", "0.4", "1", "-1", "1"]
+    assert cli_main(["rescale-targets", str(source), str(tmp_path), "--target-scale", *scale]) == 2
+    assert "target_scale must be 5 finite positive ranges" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="own folder"):
+        rescale_targets(source, run, (0.4, 0.4, 1.0, 1.5, 1.0))
+    lone = tmp_path / "lone" / "rl_model_256_steps.zip"
+    lone.parent.mkdir()
+    shutil.copy(source, lone)
+    with pytest.raises(ValueError, match="rl_model_vecnormalize_256_steps.pkl does not exist"):
+        rescale_targets(lone, tmp_path / "out", (0.4, 0.4, 1.0, 1.5, 1.0))
+    assert not (tmp_path / "out").exists()

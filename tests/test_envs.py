@@ -137,8 +137,10 @@ def test_zero_action_holds_neutral_pose_and_gains():
     )
 
 
-def test_pd_law_and_torque_limits():
-    env = CassieEnv(dynamics_randomization=False)
+@pytest.mark.parametrize("leg_scale", [None, (0.3, 0.5, 1.2, 1.5, 0.8)])
+def test_pd_law_and_torque_limits(leg_scale):
+    kwargs = {} if leg_scale is None else {"target_scale": leg_scale}
+    env = CassieEnv(dynamics_randomization=False, **kwargs)
     env.reset(seed=0)
     action = np.random.default_rng(0).uniform(-1, 1, 30)
     env.step(action)
@@ -147,13 +149,23 @@ def test_pd_law_and_torque_limits():
     q, qd = d.qpos[env._motor_qpos], d.qvel[env._motor_qvel]
     p = NEUTRAL_P_GAIN * (1 + GAIN_SCALE * action[10:20])
     dg = NEUTRAL_D_GAIN * (1 + GAIN_SCALE * action[20:30])
-    target = NEUTRAL_POSE + TARGET_SCALE * action[:10]
+    scale = TARGET_SCALE if leg_scale is None else np.tile(leg_scale, 2)
+    target = NEUTRAL_POSE + scale * action[:10]
+    np.testing.assert_allclose(d.ctrl, target)
     limit = m.actuator_ctrlrange[:, 1] * m.actuator_gear[:, 0]
     expected = np.clip(p * (target - q) - dg * qd, -limit, limit)
     np.testing.assert_allclose(
         d.actuator_force * m.actuator_gear[:, 0], expected, rtol=1e-9, atol=1e-9
     )
     assert np.all(p > 0) and np.all(dg > 0)
+
+
+@pytest.mark.parametrize(
+    "bad", [(1.0, 1.0, 1.0, 1.0), (0.4, 0.4, 1.0, -1.0, 1.0), [0.4] * 4 + [np.nan]]
+)
+def test_target_scale_must_be_five_positive_ranges(bad):
+    with pytest.raises(ValueError, match="target_scale must be 5 finite positive ranges"):
+        CassieEnv(target_scale=bad)
 
 
 def test_learn_gains_false_gives_ten_targets():

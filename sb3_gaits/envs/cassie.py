@@ -6,6 +6,7 @@ the foot forces and velocities this env measures from ``info``."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -32,9 +33,11 @@ NEUTRAL_POSE = np.array(
 #: Neutral joint-side PD gains per leg (N*m/rad, N*m*s/rad) of the authors' learn-gains policies.
 NEUTRAL_P_GAIN = np.tile([100.0, 100.0, 88.0, 96.0, 50.0], 2)
 NEUTRAL_D_GAIN = np.tile([10.0, 10.0, 8.0, 9.6, 5.0], 2)
-#: Normalized action 1 moves a target this far from the neutral pose (rad). Hip roll and yaw
-#: need less range than the sagittal joints.
-TARGET_SCALE = np.tile([0.4, 0.4, 1.0, 1.0, 1.0], 2)
+#: Normalized action 1 moves a target this far from the neutral pose (rad), per leg: hip roll,
+#: hip yaw, hip pitch, knee, foot. Hip roll and yaw need less range than the sagittal joints.
+#: The default of the ``target_scale`` argument.
+LEG_TARGET_SCALE = (0.4, 0.4, 1.0, 1.0, 1.0)
+TARGET_SCALE = np.tile(LEG_TARGET_SCALE, 2)
 #: Normalized action +-1 scales a gain by 1 +- GAIN_SCALE: gains stay in [0.5, 1.5] x neutral.
 GAIN_SCALE = 0.5
 #: The heading target: upright, facing +x (quaternion w, x, y, z).
@@ -120,7 +123,7 @@ class CassieEnv(gym.Env):
 
     | index | meaning | scaling |
     | --- | --- | --- |
-    | 0-9 | motor position targets, ``MOTOR_JOINTS`` order | ``NEUTRAL_POSE + TARGET_SCALE * a`` |
+    | 0-9 | motor position targets, ``MOTOR_JOINTS`` order | ``NEUTRAL_POSE + target_scale * a`` |
     | 10-19 | P-gain deltas | ``NEUTRAL_P_GAIN * (1 + GAIN_SCALE * a)`` |
     | 20-29 | D-gain deltas | ``NEUTRAL_D_GAIN * (1 + GAIN_SCALE * a)`` |
 
@@ -178,6 +181,11 @@ class CassieEnv(gym.Env):
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
     | ``width``, ``height`` | 480, 360 | ``rgb_array`` frame size |
     | ``measure_foot_position`` | False | also report ``info["foot_position"]`` (multi-gait) |
+    | ``target_scale`` | ``LEG_TARGET_SCALE`` | target range (rad) of each leg's five motors |
+
+    ``target_scale`` (hip roll, hip yaw, hip pitch, knee, foot; default 0.4, 0.4, 1, 1, 1 rad)
+    is the same for both legs, so that the action mirror stays exact; a policy trained under
+    one scale moves to another with ``sb3-gaits rescale-targets``.
 
     With ``moving_start_prob`` > 0, that share of episodes starts with the whole robot moving
     at U[0, 1] times the commanded (vx, vy) (not in the paper). A policy that only ever starts
@@ -208,6 +216,7 @@ class CassieEnv(gym.Env):
         width: int = 480,
         height: int = 360,
         measure_foot_position: bool = False,
+        target_scale: Sequence[float] = LEG_TARGET_SCALE,
     ):
         if isinstance(physics_dt, str):
             if physics_dt not in PHYSICS_PRESETS:
@@ -230,6 +239,12 @@ class CassieEnv(gym.Env):
 
         if not 0.0 <= moving_start_prob <= 1.0:
             raise ValueError(f"moving_start_prob must be in [0, 1], got {moving_start_prob!r}")
+        leg_scale = np.asarray(target_scale, dtype=np.float64)
+        if leg_scale.shape != (5,) or not np.all(np.isfinite(leg_scale) & (leg_scale > 0)):
+            raise ValueError(
+                "target_scale must be 5 finite positive ranges in rad, one per leg joint "
+                f"(hip roll, hip yaw, hip pitch, knee, foot), got {target_scale!r}"
+            )
 
         self.learn_gains = bool(learn_gains)
         self.fixed_command = command
@@ -240,6 +255,7 @@ class CassieEnv(gym.Env):
         self.min_pelvis_height = float(min_pelvis_height)
         self.max_tilt = float(max_tilt)
         self.measure_foot_position = bool(measure_foot_position)
+        self.target_scale = np.tile(leg_scale, 2)
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
 
@@ -387,7 +403,7 @@ class CassieEnv(gym.Env):
 
         # Few numpy calls, in place where possible: per step they cost more than the math.
         d = self.data
-        d.ctrl[:] = self._neutral_ctrl + TARGET_SCALE * action[:10]
+        d.ctrl[:] = self._neutral_ctrl + self.target_scale * action[:10]
         if self.learn_gains:
             scale = 1.0 + GAIN_SCALE * action[10:30]
             self._set_gains(scale[:10], scale[10:])
