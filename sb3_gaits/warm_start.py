@@ -84,6 +84,30 @@ def shifted_ratio_statistics(stats, source_wrapper, target_wrapper) -> None:
     stats.obs_rms.mean[ratios] += shift
 
 
+def _checkpoint_stats(checkpoint: Path, purpose: str) -> Path:
+    """The statistics beside ``checkpoint``; ``ValueError`` if either file is missing."""
+    from sb3_gaits.zoo import checkpoint_stats_path
+
+    stats_path = checkpoint_stats_path(checkpoint)
+    for path in (checkpoint, stats_path):
+        if not path.is_file():
+            raise ValueError(
+                f"{path} does not exist ({purpose} needs the checkpoint and its "
+                "VecNormalize statistics, rl_model_vecnormalize_<N>_steps.pkl)"
+            )
+    return stats_path
+
+
+def _load_checkpoint(checkpoint: Path):
+    """The ``MirrorRecurrentPPO`` in ``checkpoint``, or ``ValueError`` saying why not."""
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    try:
+        return MirrorRecurrentPPO.load(checkpoint, device="cpu")
+    except Exception as err:  # a truncated or foreign file fails in many different ways
+        raise ValueError(f"cannot load {checkpoint}: {type(err).__name__}: {err}") from err
+
+
 def warm_start(
     checkpoint: str | Path,
     target_env_id: str,
@@ -105,17 +129,10 @@ def warm_start(
 
     import sb3_gaits  # noqa: F401  (registers the envs)
     from sb3_gaits.evaluation import training_env_kwargs
-    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
     from sb3_gaits.zoo import checkpoint_stats_path
 
     checkpoint = Path(checkpoint)
-    stats_path = checkpoint_stats_path(checkpoint)
-    for path in (checkpoint, stats_path):
-        if not path.is_file():
-            raise ValueError(
-                f"{path} does not exist (a warm start needs the checkpoint and its "
-                "VecNormalize statistics, rl_model_vecnormalize_<N>_steps.pkl)"
-            )
+    stats_path = _checkpoint_stats(checkpoint, "a warm start")
     if target_env_id not in gym.registry:
         raise ValueError(f"unknown env id {target_env_id!r}")
     source_env_id = source_env_id or training_env_id(checkpoint)
@@ -135,10 +152,7 @@ def warm_start(
     finally:
         source.close()
         target.close()
-    try:
-        model = MirrorRecurrentPPO.load(checkpoint, device="cpu")
-    except Exception as err:  # a truncated or foreign file fails in many different ways
-        raise ValueError(f"cannot load {checkpoint}: {type(err).__name__}: {err}") from err
+    model = _load_checkpoint(checkpoint)
     model.num_timesteps = 0
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
@@ -181,37 +195,22 @@ def rescale_targets(
     import numpy as np
     import torch as th
 
-    from sb3_gaits.envs.cassie import LEG_TARGET_SCALE
+    from sb3_gaits.envs.cassie import LEG_TARGET_SCALE, leg_target_scale
     from sb3_gaits.evaluation import training_env_kwargs
-    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
     from sb3_gaits.zoo import checkpoint_stats_path
 
     checkpoint = Path(checkpoint)
-    stats_path = checkpoint_stats_path(checkpoint)
-    for path in (checkpoint, stats_path):
-        if not path.is_file():
-            raise ValueError(
-                f"{path} does not exist (rescaling needs the checkpoint and its "
-                "VecNormalize statistics, rl_model_vecnormalize_<N>_steps.pkl)"
-            )
+    stats_path = _checkpoint_stats(checkpoint, "rescaling")
     dest = Path(dest)
     if dest.resolve() == checkpoint.parent.resolve():
         raise ValueError(f"dest {dest} is the checkpoint's own folder: pick another")
-    new = np.asarray(target_scale, dtype=np.float64)
-    if new.shape != (5,) or not np.all(np.isfinite(new) & (new > 0)):
-        raise ValueError(
-            "target_scale must be 5 finite positive ranges in rad (hip roll, hip yaw, hip "
-            f"pitch, knee, foot), got {target_scale!r}"
-        )
+    new = leg_target_scale(target_scale)
     source_env_id = source_env_id or training_env_id(checkpoint)
     old = np.asarray(
         training_env_kwargs(checkpoint, source_env_id).get("target_scale", LEG_TARGET_SCALE),
         dtype=np.float64,
     )
-    try:
-        model = MirrorRecurrentPPO.load(checkpoint, device="cpu")
-    except Exception as err:  # a truncated or foreign file fails in many different ways
-        raise ValueError(f"cannot load {checkpoint}: {type(err).__name__}: {err}") from err
+    model = _load_checkpoint(checkpoint)
     policy = model.policy
     if policy.action_space.shape[0] < 10:
         raise ValueError(f"{checkpoint}'s policy has no 10 target outputs to rescale")

@@ -38,6 +38,20 @@ NEUTRAL_D_GAIN = np.tile([10.0, 10.0, 8.0, 9.6, 5.0], 2)
 #: The default of the ``target_scale`` argument.
 LEG_TARGET_SCALE = (0.4, 0.4, 1.0, 1.0, 1.0)
 TARGET_SCALE = np.tile(LEG_TARGET_SCALE, 2)
+
+
+def leg_target_scale(target_scale: Sequence[float]) -> NDArray[np.float64]:
+    """``target_scale`` as an array of one leg's five ranges, or ``ValueError`` naming the
+    problem."""
+    leg_scale = np.asarray(target_scale, dtype=np.float64)
+    if leg_scale.shape != (5,) or not np.all(np.isfinite(leg_scale) & (leg_scale > 0)):
+        raise ValueError(
+            "target_scale must be 5 finite positive ranges in rad, one per leg joint "
+            f"(hip roll, hip yaw, hip pitch, knee, foot), got {target_scale!r}"
+        )
+    return leg_scale
+
+
 #: Normalized action +-1 scales a gain by 1 +- GAIN_SCALE: gains stay in [0.5, 1.5] x neutral.
 GAIN_SCALE = 0.5
 #: The heading target: upright, facing +x (quaternion w, x, y, z).
@@ -239,12 +253,7 @@ class CassieEnv(gym.Env):
 
         if not 0.0 <= moving_start_prob <= 1.0:
             raise ValueError(f"moving_start_prob must be in [0, 1], got {moving_start_prob!r}")
-        leg_scale = np.asarray(target_scale, dtype=np.float64)
-        if leg_scale.shape != (5,) or not np.all(np.isfinite(leg_scale) & (leg_scale > 0)):
-            raise ValueError(
-                "target_scale must be 5 finite positive ranges in rad, one per leg joint "
-                f"(hip roll, hip yaw, hip pitch, knee, foot), got {target_scale!r}"
-            )
+        leg_scale = leg_target_scale(target_scale)
 
         self.learn_gains = bool(learn_gains)
         self.fixed_command = command
