@@ -206,9 +206,8 @@ def rescale_targets(
         raise ValueError(f"dest {dest} is the checkpoint's own folder: pick another")
     new = leg_target_scale(target_scale)
     source_env_id = source_env_id or training_env_id(checkpoint)
-    old = np.asarray(
-        training_env_kwargs(checkpoint, source_env_id).get("target_scale", LEG_TARGET_SCALE),
-        dtype=np.float64,
+    old = leg_target_scale(
+        training_env_kwargs(checkpoint, source_env_id).get("target_scale", LEG_TARGET_SCALE)
     )
     model = _load_checkpoint(checkpoint)
     policy = model.policy
