@@ -153,15 +153,12 @@ def evaluate_agent(
         training pieces.
     """
     import sb3_gaits  # noqa: F401  (registers the envs)
-    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+    from sb3_gaits.zoo import load_model
 
     if mirror and not deterministic:
         raise ValueError("mirror=True compares policy means: it needs deterministic=True")
     agent, env_id = resolve_agent(agent, env_id)
-    try:
-        model = MirrorRecurrentPPO.load(agent, device="cpu")
-    except Exception as err:  # a truncated or foreign file fails in many different ways
-        raise ValueError(f"cannot load agent {agent}: {type(err).__name__}: {err}") from err
+    model = load_model(agent, "agent")
     stats = find_vecnormalize(agent, env_id)
     trained_with = replay_env_kwargs(agent, env_id)
     rows, records = [], {}

@@ -98,16 +98,6 @@ def _checkpoint_stats(checkpoint: Path, purpose: str) -> Path:
     return stats_path
 
 
-def _load_checkpoint(checkpoint: Path):
-    """The ``MirrorRecurrentPPO`` in ``checkpoint``, or ``ValueError`` saying why not."""
-    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
-
-    try:
-        return MirrorRecurrentPPO.load(checkpoint, device="cpu")
-    except Exception as err:  # a truncated or foreign file fails in many different ways
-        raise ValueError(f"cannot load {checkpoint}: {type(err).__name__}: {err}") from err
-
-
 def warm_start(
     checkpoint: str | Path,
     target_env_id: str,
@@ -129,7 +119,7 @@ def warm_start(
 
     import sb3_gaits  # noqa: F401  (registers the envs)
     from sb3_gaits.evaluation import training_env_kwargs
-    from sb3_gaits.zoo import checkpoint_stats_path
+    from sb3_gaits.zoo import checkpoint_stats_path, load_model
 
     checkpoint = Path(checkpoint)
     stats_path = _checkpoint_stats(checkpoint, "a warm start")
@@ -152,7 +142,7 @@ def warm_start(
     finally:
         source.close()
         target.close()
-    model = _load_checkpoint(checkpoint)
+    model = load_model(checkpoint)
     model.num_timesteps = 0
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
@@ -197,7 +187,7 @@ def rescale_targets(
 
     from sb3_gaits.envs.cassie import LEG_TARGET_SCALE, leg_target_scale
     from sb3_gaits.evaluation import training_env_kwargs
-    from sb3_gaits.zoo import checkpoint_stats_path
+    from sb3_gaits.zoo import checkpoint_stats_path, load_model
 
     checkpoint = Path(checkpoint)
     stats_path = _checkpoint_stats(checkpoint, "rescaling")
@@ -209,7 +199,7 @@ def rescale_targets(
     old = leg_target_scale(
         training_env_kwargs(checkpoint, source_env_id).get("target_scale", LEG_TARGET_SCALE)
     )
-    model = _load_checkpoint(checkpoint)
+    model = load_model(checkpoint)
     policy = model.policy
     if policy.action_space.shape[0] < 10:
         raise ValueError(f"{checkpoint}'s policy has no 10 target outputs to rescale")

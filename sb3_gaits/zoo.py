@@ -27,6 +27,17 @@ def read_zoo_yaml(path: Path) -> dict:
     return dict(yaml.load(path.read_text(), Loader=yaml.UnsafeLoader))
 
 
+def load_model(path: str | Path, what: str = "checkpoint"):
+    """The ``MirrorRecurrentPPO`` saved in ``path`` (on the CPU), or ``ValueError`` saying why
+    not; ``what`` names the file in the message (``"agent"``, ``"checkpoint"``)."""
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    try:
+        return MirrorRecurrentPPO.load(path, device="cpu")
+    except Exception as err:  # a truncated or foreign file fails in many different ways
+        raise ValueError(f"cannot load {what} {path}: {type(err).__name__}: {err}") from err
+
+
 def checkpoint_stats_path(agent: str | Path) -> Path:
     """The ``VecNormalize`` statistics saved beside a checkpoint ``rl_model_<N>_steps.zip``."""
     agent = Path(agent)
