@@ -93,10 +93,18 @@ def training_env_kwargs(agent: Path, env_id: str) -> dict:
     return kwargs
 
 
+TRAINING_ONLY_ENV_KWARGS = ("max_episode_steps",)
+
+
 def replay_env_kwargs(agent: Path, env_id: str) -> dict:
     """:func:`training_env_kwargs` without the training-only devices: every episode of an
-    evaluation, a test or a video starts at rest (``moving_start_prob=0``)."""
-    return dict(training_env_kwargs(agent, env_id), moving_start_prob=0.0)
+    evaluation, a test or a video starts at rest (``moving_start_prob=0``) and runs to the
+    registered length or the caller's, not to a shorter one that training used to see more
+    starts (``max_episode_steps``, a ``gymnasium.make`` argument)."""
+    kwargs = training_env_kwargs(agent, env_id)
+    for name in TRAINING_ONLY_ENV_KWARGS:
+        kwargs.pop(name, None)
+    return dict(kwargs, moving_start_prob=0.0)
 
 
 def resolve_agent(agent: str | Path, env_id: str | None) -> tuple[Path, str]:

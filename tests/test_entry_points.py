@@ -244,11 +244,15 @@ def test_evaluate_starts_at_rest_even_after_moving_start_training(trained, tmp_p
     shutil.copytree(run / "CassieWalk-v0", tmp_path / "CassieWalk-v0")
     config = tmp_path / "CassieWalk-v0" / "config.yml"
     saved = dict(yaml.load(config.read_text(), Loader=yaml.UnsafeLoader))
-    saved["env_kwargs"] = dict(saved.get("env_kwargs") or {}, moving_start_prob=1.0)
+    saved["env_kwargs"] = dict(
+        saved.get("env_kwargs") or {}, moving_start_prob=1.0, max_episode_steps=1
+    )
     config.write_text(yaml.dump(saved))
     result = evaluate_agent(agent, speeds=[1.0], episodes=3, steps=2)
     # A moving start would give the pelvis U[0, 1] m/s: three starts at rest are no accident.
     assert all(abs(r.velocity[0][0]) < 0.1 for r in result.records[1.0])
+    # Training's shorter episodes do not cut the evaluation's short.
+    assert all(len(r.velocity) == 2 for r in result.records[1.0])
 
 
 def test_evaluate_with_the_bar_reports_a_tiny_agent_as_failing(trained, capsys):
@@ -363,7 +367,7 @@ def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(traine
     shutil.copytree(trained_run, run)
     args_path = run / "CassieWalk-v0" / "args.yml"
     args = yaml.load(args_path.read_text(), Loader=yaml.UnsafeLoader)
-    args["env_kwargs"] = {"moving_start_prob": 0.5, "physics_dt": "1kHz"}
+    args["env_kwargs"] = {"moving_start_prob": 0.5, "physics_dt": "1kHz", "max_episode_steps": 9}
     args_path.write_text(yaml.dump(args))
     checkpoint = run / "rl_model_256_steps.zip"
     dest, docs = tmp_path / "agents", tmp_path / "docs"
