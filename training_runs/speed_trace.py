@@ -2,9 +2,12 @@
 
 Runs the bar's evaluation episodes (``sb3_gaits.evaluation.evaluate_agent``: deterministic,
 randomization on, each episode from rest) at one commanded vx and prints, per episode, the
-mean forward speed of each second, the whole-episode mean |vx - command| (the bar's figure)
-and the same mean without the first ``--settle`` seconds. The bar keeps the whole-episode
-figure; this only shows how much of it the start costs.
+mean forward speed of each second, the whole-episode mean |vx - command| (the bar's figure),
+and that figure split in three: what the first ``--settle`` seconds add to it ("start"), and,
+after them, the offset of the settled mean speed from the command ("bias") and the speed's
+swing about its own mean within each stride ("in-stride", mean |vx - settled mean|). With a
+perfect mean speed the bar's figure is still start + (1 - settle share) x in-stride. The bar
+keeps the whole-episode figure; this only shows where it comes from.
 
 Run: ``MENAGERIE_ROOT=../shared/menagerie python training_runs/speed_trace.py CHECKPOINT``
 """
@@ -49,10 +52,18 @@ def main() -> None:
         vx = np.array(record.velocity)[:, 0]
         seconds = " ".join(f"{vx[i : i + rate].mean():.2f}" for i in range(0, len(vx), rate))
         error = np.abs(vx - args.vx)
-        late = f"{error[skip:].mean():.3f}" if len(vx) > skip else "-"
         fell = " (fell)" if record.fell else ""
-        settled = f"after {args.settle:g} s {late}"
-        print(f"seed {seed}: {seconds} | whole {error.mean():.3f} | {settled}{fell}")
+        if len(vx) <= skip:
+            print(f"seed {seed}: {seconds} | whole {error.mean():.3f}{fell}")
+            continue
+        settled = vx[skip:]
+        split = (
+            f"start {error[:skip].sum() / len(vx):.3f}, "
+            f"bias {abs(settled.mean() - args.vx):.3f}, "
+            f"in-stride {np.abs(settled - settled.mean()).mean():.3f}"
+        )
+        late = f"after {args.settle:g} s {error[skip:].mean():.3f}"
+        print(f"seed {seed}: {seconds} | whole {error.mean():.3f} | {late} | {split}{fell}")
 
 
 if __name__ == "__main__":
