@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 1127767642
+    - 3519236396
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/hop_start/rl_model_0_steps.zip
+    - training_runs/hop/rl_model_6000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
