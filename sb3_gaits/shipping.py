@@ -27,7 +27,14 @@ import numpy as np
 
 from sb3_gaits.bar import all_passed, get_bar, verdict_table
 from sb3_gaits.plotting import save_learning_curve
-from sb3_gaits.zoo import ALGO, REPO_ROOT, TRAINED_AGENTS, checkpoint_stats_path, gait_env_id
+from sb3_gaits.zoo import (
+    ALGO,
+    REPO_ROOT,
+    TRAINED_AGENTS,
+    checkpoint_stats_path,
+    gait_env_id,
+    load_model,
+)
 
 DOCS_AGENTS = REPO_ROOT / "docs" / "agents"
 
@@ -45,12 +52,10 @@ def export_agent(checkpoint: Path, env_id: str, dest_root: Path, run_meta: Path 
     """Write ``checkpoint`` (with its VecNormalize statistics and the run's configs from
     ``run_meta``, a folder holding ``config.yml``/``args.yml``) as experiment 1 of ``env_id``
     under ``dest_root``; an older export of the same env is replaced."""
-    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
-
     stats = checkpoint_stats_path(checkpoint)
     if not stats.is_file():
         raise ValueError(f"{checkpoint} has no VecNormalize statistics beside it ({stats.name})")
-    model = MirrorRecurrentPPO.load(checkpoint, device="cpu")
+    model = load_model(checkpoint)
     policy = model.policy
     # A fresh optimizer: the shipped agent acts; whoever trains it further starts Adam anew.
     policy.optimizer = policy.optimizer_class(
@@ -106,9 +111,8 @@ def save_gif(
     from PIL import Image
 
     from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, replay_env_kwargs
-    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
-    model = MirrorRecurrentPPO.load(agent, device="cpu")
+    model = load_model(agent, "agent")
     width, height = size
     kwargs = dict(
         replay_env_kwargs(agent, env_id),
