@@ -18,7 +18,7 @@
       moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
-        cmd: 1.0
+        cmd: 0.3
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3519236396
+    - 1254306102
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/hop/rl_model_6000000_steps.zip
+    - training_runs/hop/rl_model_7500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -19,7 +19,7 @@
       moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
-        cmd: 1.0
+        cmd: 0.3
   - - gae_lambda
     - 0.95
   - - gamma
