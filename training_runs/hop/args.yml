@@ -66,7 +66,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 1254306102
+    - 2787404356
   - - storage
     - null
   - - study_name
@@ -76,7 +76,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/hop/rl_model_7500000_steps.zip
+    - training_runs/hop/rl_model_15000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
