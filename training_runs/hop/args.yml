@@ -18,6 +18,7 @@
       moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
+        bipedal: 0.6
         cmd: 0.3
   - - eval_env_kwargs
     - null
@@ -28,7 +29,7 @@
   - - gym_packages
     - - sb3_gaits
   - - hyperparams
-    - learning_rate: 0.0001
+    - learning_rate: 5.0e-05
   - - log_folder
     - logs
   - - log_interval
@@ -66,7 +67,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2787404356
+    - 3160476032
   - - storage
     - null
   - - study_name
@@ -76,7 +77,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/hop/rl_model_15000000_steps.zip
+    - logs/ppo_lstm/CassieHop-v0_3/rl_model_21750000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -19,13 +19,14 @@
       moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
+        bipedal: 0.6
         cmd: 0.3
   - - gae_lambda
     - 0.95
   - - gamma
     - 0.99
   - - learning_rate
-    - 0.0001
+    - 5.0e-05
   - - max_grad_norm
     - 0.5
   - - max_trajectory_length
