@@ -19,7 +19,7 @@
       physics_dt: 1kHz
       weights:
         bipedal: 0.6
-        cmd: 0.3
+        cmd: 0.5
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -67,7 +67,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3160476032
+    - 712513543
   - - storage
     - null
   - - study_name
@@ -77,7 +77,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieHop-v0_3/rl_model_21750000_steps.zip
+    - training_runs/hop/rl_model_25000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

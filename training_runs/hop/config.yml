@@ -20,7 +20,7 @@
       physics_dt: 1kHz
       weights:
         bipedal: 0.6
-        cmd: 0.3
+        cmd: 0.5
   - - gae_lambda
     - 0.95
   - - gamma
