@@ -6,9 +6,13 @@ Prints, from one run on this machine:
 - env steps per second of ``gymnasium.make("CassieGait-v0")`` under small random actions
   (resets included), dynamics randomization on;
 - the physics limit measured in the same run: the raw ``mj_step(nstep=frame_skip)`` rate of the
-  same model replaying the very states the env visited (interleaved with the env steps), i.e.
-  mj_step's rate divided by the physics steps per action, and the same from a standing pose;
-- the ratio of the two;
+  same model replaying the very states the env visited, i.e. mj_step's rate divided by the
+  physics steps per action, and the same from a standing pose;
+- the ratio of the two, measured two ways: in alternating blocks (up to 100 env steps in a hot
+  loop, then their replays in a hot loop: the target's measurement, as training runs the env)
+  and step by step (each env step followed by its replays: the same machine conditions to the
+  millisecond, but each env step then follows two replays and an ``mj_forward`` in another
+  MjData, while each replay starts warm right after its ``mj_forward``, so this ratio reads low);
 - the env's own physics on the same states (sensors only in the last physics step of an
   action, as the env runs them), to split the gap into physics saved and Python spent;
 - DummyVecEnv with one env, and SubprocVecEnv totals with 1, 2 and 4 workers.
@@ -74,6 +78,68 @@ def env_and_limit_rates(env_id: str, n_steps: int, seed: int = 0, **kwargs):
     return n_steps / env_time, n_steps / physics_time, n_steps / own_physics_time, base
 
 
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION  # qpos, qvel, act, ctrl, warm start, ...
+
+
+def env_and_limit_rates_in_blocks(
+    env_id: str, n_steps: int, block: int = 100, seed: int = 0, **kwargs
+):
+    """Env steps per second and the physics limit, timed in alternating hot loops.
+
+    Up to ``block`` env steps run back to back (their start states and PD gains recorded
+    outside the timer), then each recorded step is replayed twice in a second MjData, plain
+    ``mj_step(nstep=frame_skip)`` (the limit) and the env's own physics, each in its own loop.
+    A block ends with its episode, and is replayed before the reset re-randomizes the model,
+    so every replay runs on the model its step ran on. Resets count as env time.
+
+    :return: env steps/s, limit actions/s, own-physics actions/s.
+    """
+    env = gym.make(env_id, **kwargs)
+    base = env.unwrapped
+    m = base.model
+    replay = mujoco.MjData(m)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-0.1, 0.1, (n_steps, env.action_space.shape[0]))
+    env.reset(seed=seed)
+    states = np.empty((block, mujoco.mj_stateSize(m, _STATE)))
+    gains = np.empty((block, *m.actuator_gainprm.shape))
+    biases = np.empty((block, *m.actuator_biasprm.shape))
+    env_time = physics_time = own_physics_time = 0.0
+    done = 0
+    while done < n_steps:
+        k, episode_over = 0, False
+        while k < block and done < n_steps and not episode_over:
+            mujoco.mj_getState(m, base.data, states[k], _STATE)
+            start = time.perf_counter()
+            _, _, terminated, truncated, _ = env.step(actions[done])
+            env_time += time.perf_counter() - start
+            gains[k], biases[k] = m.actuator_gainprm, m.actuator_biasprm
+            k, done, episode_over = k + 1, done + 1, terminated or truncated
+        gain, bias = m.actuator_gainprm.copy(), m.actuator_biasprm.copy()
+        for own in (False, True):
+            elapsed = 0.0
+            for j in range(k):
+                mujoco.mj_setState(m, replay, states[j], _STATE)
+                m.actuator_gainprm[:], m.actuator_biasprm[:] = gains[j], biases[j]
+                start = time.perf_counter()
+                if own:
+                    simulate(base, replay)
+                else:
+                    mujoco.mj_step(m, replay, nstep=base.frame_skip)
+                elapsed += time.perf_counter() - start
+            if own:
+                own_physics_time += elapsed
+            else:
+                physics_time += elapsed
+        m.actuator_gainprm[:], m.actuator_biasprm[:] = gain, bias
+        if episode_over:
+            start = time.perf_counter()
+            env.reset()
+            env_time += time.perf_counter() - start
+    env.close()
+    return n_steps / env_time, n_steps / physics_time, n_steps / own_physics_time
+
+
 def simulate(base, data) -> None:
     """The env's own physics of one action (``CassieEnv._simulate``) on another MjData."""
     own = base.data
@@ -123,10 +189,16 @@ def main():
         ("2 kHz physics (default)", {}),
         ("1 kHz physics", {"physics_dt": "1kHz"}),
     ]:
+        rate, limit, own = env_and_limit_rates_in_blocks("CassieGait-v0", args.steps, **kwargs)
+        print(
+            f"{label}, in blocks: env {rate:7.1f} steps/s | physics limit on the same states "
+            f"{limit:7.1f} actions/s (ratio {rate / limit:.3f}) | the env's own physics "
+            f"{own:7.1f} actions/s (env/own {rate / own:.3f}, own/limit {own / limit:.3f})"
+        )
         rate, limit, own, base = env_and_limit_rates("CassieGait-v0", args.steps, **kwargs)
         stand = standing_rate(base) / base.nominal_frame_skip
         print(
-            f"{label}: env {rate:7.1f} steps/s | physics limit on the same states "
+            f"{label}, step by step: env {rate:7.1f} steps/s | physics limit on the same states "
             f"{limit:7.1f} actions/s (ratio {rate / limit:.3f}) | the env's own physics "
             f"{own:7.1f} actions/s (env/own {rate / own:.3f}, own/limit {own / limit:.3f}) | "
             f"standing-pose limit {stand:7.1f} actions/s (ratio {rate / stand:.3f})"
