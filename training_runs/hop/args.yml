@@ -67,7 +67,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 712513543
+    - 3626635837
   - - storage
     - null
   - - study_name
@@ -77,7 +77,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/hop/rl_model_25000000_steps.zip
+    - training_runs/hop/rl_model_26250000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
