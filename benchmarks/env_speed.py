@@ -31,6 +31,25 @@ import numpy as np
 import sb3_gaits  # noqa: F401  (registers the ids)
 
 
+def _start(env_id: str, n_steps: int, seed: int, **kwargs):
+    """The env (reset), its base, a second MjData for the replays, and the random actions."""
+    env = gym.make(env_id, **kwargs)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-0.1, 0.1, (n_steps, env.action_space.shape[0]))
+    env.reset(seed=seed)
+    return env, env.unwrapped, mujoco.MjData(env.unwrapped.model), actions
+
+
+def _timed_physics(base, data, own: bool) -> float:
+    """Seconds of one action's physics on ``data``: the env's own, or plain ``mj_step``."""
+    start = time.perf_counter()
+    if own:
+        simulate(base, data)
+    else:
+        mujoco.mj_step(base.model, data, nstep=base.frame_skip)
+    return time.perf_counter() - start
+
+
 def env_and_limit_rates(env_id: str, n_steps: int, seed: int = 0, **kwargs):
     """Env steps per second, and the physics limit on the very states the env visits.
 
@@ -42,13 +61,8 @@ def env_and_limit_rates(env_id: str, n_steps: int, seed: int = 0, **kwargs):
 
     :return: env steps/s, limit actions/s, own-physics actions/s, and the env's base.
     """
-    env = gym.make(env_id, **kwargs)
-    base = env.unwrapped
+    env, base, replay, actions = _start(env_id, n_steps, seed, **kwargs)
     m = base.model
-    replay = mujoco.MjData(m)
-    rng = np.random.default_rng(seed)
-    actions = rng.uniform(-0.1, 0.1, (n_steps, env.action_space.shape[0]))
-    env.reset(seed=seed)
     env_time = physics_time = own_physics_time = 0.0
     start_state = mujoco.MjData(m)
     for a in actions:
@@ -61,12 +75,7 @@ def env_and_limit_rates(env_id: str, n_steps: int, seed: int = 0, **kwargs):
             mujoco.mj_copyData(replay, m, start_state)
             replay.ctrl[:] = d.ctrl  # the targets this step used; the gains are in the model
             mujoco.mj_forward(m, replay)
-            start = time.perf_counter()
-            if own:
-                simulate(base, replay)
-            else:
-                mujoco.mj_step(m, replay, nstep=base.frame_skip)
-            elapsed = time.perf_counter() - start
+            elapsed = _timed_physics(base, replay, own)
             if own:
                 own_physics_time += elapsed
             else:
@@ -94,13 +103,8 @@ def env_and_limit_rates_in_blocks(
 
     :return: env steps/s, limit actions/s, own-physics actions/s.
     """
-    env = gym.make(env_id, **kwargs)
-    base = env.unwrapped
+    env, base, replay, actions = _start(env_id, n_steps, seed, **kwargs)
     m = base.model
-    replay = mujoco.MjData(m)
-    rng = np.random.default_rng(seed)
-    actions = rng.uniform(-0.1, 0.1, (n_steps, env.action_space.shape[0]))
-    env.reset(seed=seed)
     states = np.empty((block, mujoco.mj_stateSize(m, _STATE)))
     gains = np.empty((block, *m.actuator_gainprm.shape))
     biases = np.empty((block, *m.actuator_biasprm.shape))
@@ -121,12 +125,7 @@ def env_and_limit_rates_in_blocks(
             for j in range(k):
                 mujoco.mj_setState(m, replay, states[j], _STATE)
                 m.actuator_gainprm[:], m.actuator_biasprm[:] = gains[j], biases[j]
-                start = time.perf_counter()
-                if own:
-                    simulate(base, replay)
-                else:
-                    mujoco.mj_step(m, replay, nstep=base.frame_skip)
-                elapsed += time.perf_counter() - start
+                elapsed += _timed_physics(base, replay, own)
             if own:
                 own_physics_time += elapsed
             else:
