@@ -95,8 +95,8 @@ def env_and_limit_rates_in_blocks(
 ):
     """Env steps per second and the physics limit, timed in alternating hot loops.
 
-    Up to ``block`` env steps run back to back (their start states and PD gains recorded
-    outside the timer), then each recorded step is replayed twice in a second MjData, plain
+    Up to ``block`` env steps run back to back (their start states, PD targets and gains
+    recorded outside the timer), then each recorded step is replayed twice in a second MjData, plain
     ``mj_step(nstep=frame_skip)`` (the limit) and the env's own physics, each in its own loop.
     A block ends with its episode, and is replayed before the reset re-randomizes the model,
     so every replay runs on the model its step ran on. Resets count as env time.
@@ -108,6 +108,7 @@ def env_and_limit_rates_in_blocks(
     states = np.empty((block, mujoco.mj_stateSize(m, _STATE)))
     gains = np.empty((block, *m.actuator_gainprm.shape))
     biases = np.empty((block, *m.actuator_biasprm.shape))
+    targets = np.empty((block, m.nu))
     env_time = physics_time = own_physics_time = 0.0
     done = 0
     while done < n_steps:
@@ -117,13 +118,15 @@ def env_and_limit_rates_in_blocks(
             start = time.perf_counter()
             _, _, terminated, truncated, _ = env.step(actions[done])
             env_time += time.perf_counter() - start
-            gains[k], biases[k] = m.actuator_gainprm, m.actuator_biasprm
+            # The step set its targets and gains before its physics: replay with those.
+            targets[k], gains[k], biases[k] = base.data.ctrl, m.actuator_gainprm, m.actuator_biasprm
             k, done, episode_over = k + 1, done + 1, terminated or truncated
         gain, bias = m.actuator_gainprm.copy(), m.actuator_biasprm.copy()
         for own in (False, True):
             elapsed = 0.0
             for j in range(k):
                 mujoco.mj_setState(m, replay, states[j], _STATE)
+                replay.ctrl[:] = targets[j]
                 m.actuator_gainprm[:], m.actuator_biasprm[:] = gains[j], biases[j]
                 elapsed += _timed_physics(base, replay, own)
             if own:
