@@ -96,8 +96,9 @@ def env_and_limit_rates_in_blocks(
     """Env steps per second and the physics limit, timed in alternating hot loops.
 
     Up to ``block`` env steps run back to back (their start states, PD targets and gains
-    recorded outside the timer), then each recorded step is replayed twice in a second MjData, plain
-    ``mj_step(nstep=frame_skip)`` (the limit) and the env's own physics, each in its own loop.
+    recorded outside the timer), then each recorded step is replayed twice in a second
+    MjData, plain ``mj_step(nstep=frame_skip)`` (the limit) and the env's own physics, each
+    in its own loop.
     A block ends with its episode, and is replayed before the reset re-randomizes the model,
     so every replay runs on the model its step ran on. Resets count as env time.
 
