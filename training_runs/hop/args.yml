@@ -10,7 +10,7 @@
   - - env_kwargs
     - command_range: !!python/tuple
       - !!python/tuple
-        - 0.0
+        - -0.5
         - 1.0
       - !!python/tuple
         - -0.3
@@ -19,7 +19,7 @@
       physics_dt: 1kHz
       weights:
         bipedal: 0.6
-        cmd: 0.5
+        cmd: 1.0
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -67,7 +67,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3626635837
+    - 2368893934
   - - storage
     - null
   - - study_name
@@ -77,7 +77,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/hop/rl_model_26250000_steps.zip
+    - logs/ppo_lstm/CassieHop-v0_8/rl_model_31000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

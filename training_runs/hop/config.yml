@@ -10,7 +10,7 @@
   - - env_kwargs
     - command_range: !!python/tuple
       - !!python/tuple
-        - 0.0
+        - -0.5
         - 1.0
       - !!python/tuple
         - -0.3
@@ -20,7 +20,7 @@
       physics_dt: 1kHz
       weights:
         bipedal: 0.6
-        cmd: 0.5
+        cmd: 1.0
   - - gae_lambda
     - 0.95
   - - gamma
