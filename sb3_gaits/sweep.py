@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -135,6 +136,7 @@ def sweep(
             except ray.exceptions.RayError as err:
                 print(f"FAILED {gait} seed {seed}: {err}")
     except KeyboardInterrupt:
+        print(f"stopping {len(pending)} unfinished runs", file=sys.stderr, flush=True)
         for ref in pending:
             ray.cancel(ref, force=True)
         raise

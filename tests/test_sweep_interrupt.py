@@ -51,16 +51,29 @@ def test_interrupted_sweep_leaves_no_processes(tmp_path):
         "--",
         *TINY_TRAINING,
     ]
-    sweep = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    log = tmp_path / "sweep.log"
+    with log.open("wb") as sink:
+        sweep = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT)
     deadline = time.time() + 180
     while time.time() < deadline and not list(tmp_path.glob("runs/*/ppo_lstm")):
         time.sleep(1)  # wait until the runs are training
-    assert list(tmp_path.glob("runs/*/ppo_lstm")), sweep.stdout.read().decode()[-3000:]
+    assert list(tmp_path.glob("runs/*/ppo_lstm")), log.read_text()[-3000:]
     time.sleep(3)
     sweep.send_signal(signal.SIGINT)
-    # Ray takes its time to stop its workers on a loaded machine (seen: over 120 s).
-    output = sweep.communicate(timeout=300)[0].decode()
+    # Once in CI the first Ctrl-C went unseen and the sweep trained to its end: press it again,
+    # as a user would, until the sweep says it is stopping (not after, so that a second
+    # interrupt never cuts its cleanup short). Ray takes its time to stop its workers on a
+    # loaded machine (seen: over 120 s).
+    deadline = time.time() + 300
+    while sweep.poll() is None and time.time() < deadline:
+        try:
+            sweep.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            if "stopping" not in log.read_text():
+                sweep.send_signal(signal.SIGINT)
+    output = log.read_text()
     assert sweep.returncode == 130, output[-3000:]
+    assert "stopping 2 unfinished runs" in output
     time.sleep(5)
     left = descendants_and_ray(os.getpid()) - before
     alive = [p for p in left if psutil.pid_exists(p)]
