@@ -67,7 +67,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2368893934
+    - 3167555364
   - - storage
     - null
   - - study_name
@@ -77,7 +77,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieHop-v0_8/rl_model_31000000_steps.zip
+    - training_runs/hop/rl_model_36750000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
