@@ -18,7 +18,7 @@
       moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
-        bipedal: 0.6
+        bipedal: 1.0
         cmd: 1.0
   - - eval_env_kwargs
     - null
@@ -67,7 +67,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3167555364
+    - 2528968591
   - - storage
     - null
   - - study_name
@@ -77,7 +77,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/hop/rl_model_36750000_steps.zip
+    - training_runs/hop/rl_model_37000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -19,7 +19,7 @@
       moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
-        bipedal: 0.6
+        bipedal: 1.0
         cmd: 1.0
   - - gae_lambda
     - 0.95
