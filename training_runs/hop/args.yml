@@ -18,7 +18,7 @@
       moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
-        bipedal: 1.0
+        bipedal: 1.5
         cmd: 1.0
   - - eval_env_kwargs
     - null
@@ -67,7 +67,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2528968591
+    - 2791578995
   - - storage
     - null
   - - study_name
@@ -77,7 +77,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/hop/rl_model_37000000_steps.zip
+    - logs/ppo_lstm/CassieHop-v0_11/rl_model_40500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -19,7 +19,7 @@
       moving_start_prob: 0.25
       physics_dt: 1kHz
       weights:
-        bipedal: 1.0
+        bipedal: 1.5
         cmd: 1.0
   - - gae_lambda
     - 0.95
