@@ -30,6 +30,14 @@ def descendants_and_ray(root_pid):
     return procs
 
 
+def _sigint_as_in_a_terminal():
+    # A shell starts background jobs (`cmd &`, as a CI script or `nohup` may) with SIGINT
+    # ignored, the child inherits that, and Python then never installs its KeyboardInterrupt
+    # handler: the sweep would not see Ctrl-C at all. A foreground process in a terminal has
+    # the default, so the sweep starts with it here whatever this test inherited.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupted_sweep_leaves_no_processes(tmp_path):
     before = descendants_and_ray(os.getpid())
     cmd = [
@@ -53,24 +61,20 @@ def test_interrupted_sweep_leaves_no_processes(tmp_path):
     ]
     log = tmp_path / "sweep.log"
     with log.open("wb") as sink:
-        sweep = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT)
+        sweep = subprocess.Popen(
+            cmd, stdout=sink, stderr=subprocess.STDOUT, preexec_fn=_sigint_as_in_a_terminal
+        )
     deadline = time.time() + 180
     while time.time() < deadline and not list(tmp_path.glob("runs/*/ppo_lstm")):
         time.sleep(1)  # wait until the runs are training
     assert list(tmp_path.glob("runs/*/ppo_lstm")), log.read_text()[-3000:]
     time.sleep(3)
     sweep.send_signal(signal.SIGINT)
-    # Once in CI the first Ctrl-C went unseen and the sweep trained to its end: press it again,
-    # as a user would, until the sweep says it is stopping (not after, so that a second
-    # interrupt never cuts its cleanup short). Ray takes its time to stop its workers on a
-    # loaded machine (seen: over 120 s).
-    deadline = time.time() + 300
-    while sweep.poll() is None and time.time() < deadline:
-        try:
-            sweep.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            if "stopping" not in log.read_text():
-                sweep.send_signal(signal.SIGINT)
+    try:
+        sweep.wait(timeout=300)  # Ray can take over 120 s to stop its workers on a loaded machine
+    except subprocess.TimeoutExpired:
+        sweep.kill()
+        sweep.wait()
     output = log.read_text()
     assert sweep.returncode == 130, output[-3000:]
     assert "stopping 2 unfinished runs" in output
