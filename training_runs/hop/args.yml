@@ -20,6 +20,7 @@
       weights:
         bipedal: 1.5
         cmd: 1.0
+      zero_command_prob: 0.25
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -67,7 +68,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2791578995
+    - 131690608
   - - storage
     - null
   - - study_name
@@ -77,7 +78,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieHop-v0_11/rl_model_40500000_steps.zip
+    - training_runs/hop/rl_model_44750000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
