@@ -68,7 +68,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 131690608
+    - 3153988892
   - - storage
     - null
   - - study_name
@@ -78,7 +78,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/hop/rl_model_44750000_steps.zip
+    - training_runs/hop/rl_model_52500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
