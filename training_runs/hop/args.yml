@@ -20,7 +20,7 @@
       weights:
         bipedal: 1.5
         cmd: 1.0
-      zero_command_prob: 0.25
+      zero_command_prob: 0.5
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -68,7 +68,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3153988892
+    - 1318404162
   - - storage
     - null
   - - study_name
@@ -78,7 +78,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/hop/rl_model_52500000_steps.zip
+    - training_runs/hop/rl_model_54000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -21,7 +21,7 @@
       weights:
         bipedal: 1.5
         cmd: 1.0
-      zero_command_prob: 0.25
+      zero_command_prob: 0.5
   - - gae_lambda
     - 0.95
   - - gamma
