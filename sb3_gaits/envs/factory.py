@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
@@ -17,6 +18,7 @@ def make_cassie_gait_env(
     weights: RewardWeights | Mapping[str, float] | None = None,
     random_start_phase: bool = True,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
+    period: float | None = None,
     **cassie_kwargs: Any,
 ) -> PeriodicGaitWrapper:
     """:class:`CassieEnv` under :class:`PeriodicGaitWrapper` (``CassieGait-v0``).
@@ -26,10 +28,15 @@ def make_cassie_gait_env(
         its fields).
     :param random_start_phase: start episodes at a random cycle time.
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
+    :param period: cycle period in seconds, replacing the gait's own (``None`` keeps it): the
+        same phases at another cadence, e.g. ``period=0.6`` for a quicker walk.
     :param cassie_kwargs: :class:`CassieEnv` arguments (``dynamics_randomization``,
         ``command``, ``reset_noise_scale``, ``render_mode``, ``physics_dt``, ...).
     """
     spec = make_gait(gait)
+    if period is not None:
+        # GaitSpec validates the period, so a bad one fails here with its message.
+        spec = dataclasses.replace(spec, period=period)
     if spec.swing_ratio == 0.0 and cassie_kwargs.get("command") is None:
         cassie_kwargs["command"] = (0.0, 0.0)  # a standing gait is commanded to stay put
     return PeriodicGaitWrapper(
