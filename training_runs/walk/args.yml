@@ -16,6 +16,7 @@
         - -0.3
         - 0.3
       moving_start_prob: 0.25
+      period: 0.6
       physics_dt: 1kHz
       weights:
         cmd: 1.0
@@ -66,7 +67,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 600767543
+    - 2346926031
   - - storage
     - null
   - - study_name
@@ -76,7 +77,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_77500000_steps.zip
+    - training_runs/walk/rl_model_86500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

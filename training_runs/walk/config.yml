@@ -17,6 +17,7 @@
         - 0.3
       foot_force_scale: 100.0
       moving_start_prob: 0.25
+      period: 0.6
       physics_dt: 1kHz
       weights:
         cmd: 1.0

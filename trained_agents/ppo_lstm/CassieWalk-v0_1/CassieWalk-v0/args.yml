@@ -1,0 +1,99 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - ppo_lstm
+  - - conf_file
+    - /work/main/zoo_configs/ppo_lstm.yml
+  - - device
+    - auto
+  - - env
+    - CassieWalk-v0
+  - - env_kwargs
+    - command_range: !!python/tuple
+      - !!python/tuple
+        - 0.0
+        - 2.0
+      - !!python/tuple
+        - -0.3
+        - 0.3
+      foot_force_scale: 100.0
+      moving_start_prob: 0.0
+      period: 0.6
+      physics_dt: 1kHz
+      weights:
+        cmd: 1.0
+  - - eval_env_kwargs
+    - null
+  - - eval_episodes
+    - 5
+  - - eval_freq
+    - 200000
+  - - gym_packages
+    - - sb3_gaits
+  - - hyperparams
+    - learning_rate: 5.0e-05
+  - - log_folder
+    - logs
+  - - log_interval
+    - -1
+  - - max_total_trials
+    - null
+  - - n_eval_envs
+    - 1
+  - - n_evaluations
+    - null
+  - - n_jobs
+    - 1
+  - - n_startup_trials
+    - 10
+  - - n_timesteps
+    - 40000000
+  - - n_trials
+    - 500
+  - - no_optim_plots
+    - false
+  - - num_threads
+    - -1
+  - - optimization_log_path
+    - null
+  - - optimize_hyperparameters
+    - false
+  - - progress
+    - true
+  - - pruner
+    - median
+  - - sampler
+    - tpe
+  - - save_freq
+    - 250000
+  - - save_replay_buffer
+    - false
+  - - seed
+    - 2346926031
+  - - storage
+    - null
+  - - study_name
+    - null
+  - - tensorboard_log
+    - logs/tb
+  - - track
+    - false
+  - - trained_agent
+    - training_runs/walk/rl_model_86500000_steps.zip
+  - - trial_id
+    - null
+  - - truncate_last_trajectory
+    - true
+  - - uuid
+    - false
+  - - vec_env
+    - dummy
+  - - verbose
+    - 1
+  - - wandb_entity
+    - null
+  - - wandb_group
+    - null
+  - - wandb_project_name
+    - sb3
+  - - wandb_tags
+    - []
