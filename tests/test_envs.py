@@ -574,3 +574,34 @@ def test_foot_force_scale_sets_the_force_kernel(env_id):
 def test_bad_foot_force_scale_is_refused(scale):
     with pytest.raises(ValueError, match="foot_force_scale"):
         gym.make("CassieGait-v0", foot_force_scale=scale)
+
+
+@pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
+def test_speed_error_scale_sets_the_speed_kernel(env_id):
+    from sb3_gaits.rewards import component_weights, omega, q_speed_error
+
+    env = gym.make(env_id, speed_error_scale=2.0, command=(1.5, 0.2))
+    env.reset(seed=5)
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        gait, phi = env.get_wrapper_attr("gait"), env.get_wrapper_attr("phi")
+        _, _, terminated, truncated, info = env.step(rng.uniform(-0.2, 0.2, 30))
+        if terminated or truncated:
+            break
+        w = component_weights(gait.expected_coefficients(phi))
+        om, (cx, cy), (vx, vy) = (
+            omega(gait.swing_ratio),
+            info["command"],
+            info["pelvis_velocity"][:2],
+        )
+        q_x, q_y = q_speed_error(cx, vx, om, 2.0), q_speed_error(cy, vy, om, 2.0)
+        assert info["reward_x_speed"] == pytest.approx(w[4] * q_x, abs=1e-12)
+        assert info["reward_y_speed"] == pytest.approx(w[5] * q_y, abs=1e-12)
+        if om > 0.5:  # a locomotion gait, where the two rates differ
+            assert q_x != pytest.approx(q_speed_error(cx, vx, om), abs=1e-6)
+
+
+@pytest.mark.parametrize("scale", [0.0, -0.5, float("nan"), float("inf")])
+def test_bad_speed_error_scale_is_refused(scale):
+    with pytest.raises(ValueError, match="speed_error_scale"):
+        gym.make("CassieGait-v0", speed_error_scale=scale)

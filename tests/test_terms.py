@@ -30,6 +30,9 @@ def test_kernels_match_appendix_table():
     assert q_foot_force([0.0, 0.0, 150.0], scale=100.0) == pytest.approx(1 - np.exp(-2.25))
     assert q_foot_speed([0.0, 0.5, 0.0]) == pytest.approx(1 - np.exp(-0.5))
     assert q_speed_error(1.0, 0.75) == pytest.approx(1 - np.exp(-0.5))
+    # A speed error scale s gives 1 - exp(-omega |error| / s); the default is the rate 2.
+    assert q_speed_error(1.5, 0.0, scale=1.0) == pytest.approx(1 - np.exp(-1.5))
+    assert q_speed_error(1.5, 0.0, omega=0.5, scale=2.0) == pytest.approx(1 - np.exp(-0.375))
     assert q_orientation([1, 0, 0, 0], [1, 0, 0, 0]) == pytest.approx(0.0)
     assert q_orientation([1, 0, 0, 0], [-1, 0, 0, 0]) == pytest.approx(0.0)
     half_turn_z = [np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)]
@@ -141,7 +144,12 @@ def test_step_measurements_match_the_per_term_kernels():
     from sb3_gaits.rewards import step_measurements
 
     rng = np.random.default_rng(3)
-    for omega_value, force_scale in ((1.0, 10.0), (0.3, 10.0), (1.0, 100.0)):
+    for omega_value, force_scale, error_scale in (
+        (1.0, 10.0, 0.5),
+        (0.3, 10.0, 0.5),
+        (1.0, 100.0, 0.5),
+        (0.7, 100.0, 2.0),
+    ):
         force, vel = rng.normal(size=(2, 3)) * force_scale * 1.5, rng.normal(size=(2, 3))
         command, pelvis_vel = rng.normal(size=2), rng.normal(size=3)
         quat = rng.normal(size=4)
@@ -163,12 +171,13 @@ def test_step_measurements_match_the_per_term_kernels():
             acc,
             omega_value,
             force_scale,
+            error_scale,
         )
         expected = [
             *q_foot_force(force, omega_value, force_scale),
             *q_foot_speed(vel, omega_value),
-            q_speed_error(command[0], pelvis_vel[0], omega_value),
-            q_speed_error(command[1], pelvis_vel[1], omega_value),
+            q_speed_error(command[0], pelvis_vel[0], omega_value, error_scale),
+            q_speed_error(command[1], pelvis_vel[1], omega_value, error_scale),
             q_orientation(quat, target),
             q_action_diff(action, prev),
             q_torque(torque),

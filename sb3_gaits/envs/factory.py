@@ -10,7 +10,7 @@ from sb3_gaits.envs.cassie import CassieEnv
 from sb3_gaits.envs.gait_wrapper import PeriodicGaitWrapper
 from sb3_gaits.envs.multi_gait import MultiGaitWrapper
 from sb3_gaits.rewards import GaitSpec, RewardWeights, make_gait
-from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE
+from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
 
 
 def make_cassie_gait_env(
@@ -19,6 +19,7 @@ def make_cassie_gait_env(
     random_start_phase: bool = True,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     period: float | None = None,
+    speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
     **cassie_kwargs: Any,
 ) -> PeriodicGaitWrapper:
     """:class:`CassieEnv` under :class:`PeriodicGaitWrapper` (``CassieGait-v0``).
@@ -30,6 +31,8 @@ def make_cassie_gait_env(
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
     :param period: cycle period in seconds, replacing the gait's own (``None`` keeps it): the
         same phases at another cadence, e.g. ``period=0.6`` for a quicker walk.
+    :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
+        :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments (``dynamics_randomization``,
         ``command``, ``reset_noise_scale``, ``render_mode``, ``physics_dt``, ...).
     """
@@ -45,6 +48,7 @@ def make_cassie_gait_env(
         weights,
         random_start_phase,
         foot_force_scale=foot_force_scale,
+        speed_error_scale=speed_error_scale,
     )
 
 
@@ -52,6 +56,7 @@ def make_cassie_multi_gait_env(
     weights: RewardWeights | Mapping[str, float] | None = None,
     multi_gait_kwargs: dict[str, Any] | None = None,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
+    speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
     **cassie_kwargs: Any,
 ) -> MultiGaitWrapper:
     """:class:`CassieEnv` under :class:`MultiGaitWrapper` (``CassieMultiGait-v0``).
@@ -60,6 +65,8 @@ def make_cassie_multi_gait_env(
         its fields).
     :param multi_gait_kwargs: :class:`MultiGaitWrapper` arguments (sampling ranges, ...).
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
+    :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
+        :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments.
     """
     # The transition penalties measure the distance between the feet.
@@ -68,5 +75,6 @@ def make_cassie_multi_gait_env(
         CassieEnv(**cassie_kwargs),
         weights,
         foot_force_scale=foot_force_scale,
+        speed_error_scale=speed_error_scale,
         **(multi_gait_kwargs or {}),
     )

@@ -31,7 +31,7 @@ from sb3_gaits.rewards import (
     step_measurements,
 )
 from sb3_gaits.rewards import omega as locomotion_weight
-from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE
+from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
 
 
 class PeriodicGaitWrapper(gym.Wrapper):
@@ -73,6 +73,9 @@ class PeriodicGaitWrapper(gym.Wrapper):
         1 - 1/e. The default, 10 N, is the Appendix's ||f||^2 / 100; the training configs use
         100 N, because at 10 N a foot carrying any share of the robot's weight scores the same
         (README, "Trained agents").
+    :param speed_error_scale: speed error (m/s) at which q_xdot = 1 - exp(-|error| / scale)
+        reaches 1 - 1/e (times omega). The default, 0.5 m/s, is the Appendix's rate 2; a larger
+        scale keeps the kernel from saturating at the large errors of a start from rest.
     """
 
     def __init__(
@@ -83,6 +86,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         random_start_phase: bool = True,
         contact_threshold: float = CONTACT_FORCE_THRESHOLD,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
+        speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
     ):
         super().__init__(env)
         self.contact_threshold = float(contact_threshold)
@@ -91,6 +95,11 @@ class PeriodicGaitWrapper(gym.Wrapper):
                 f"foot_force_scale must be a positive number of newtons, got {foot_force_scale!r}"
             )
         self.foot_force_scale = float(foot_force_scale)
+        if not (math.isfinite(speed_error_scale) and speed_error_scale > 0):
+            raise ValueError(
+                f"speed_error_scale must be a positive speed in m/s, got {speed_error_scale!r}"
+            )
+        self.speed_error_scale = float(speed_error_scale)
         self._reward_keys = [f"reward_{name}" for name in self.term_names]
         self._use_gait(make_gait(gait))
         self.weights = RewardWeights.coerce(weights)
@@ -200,6 +209,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
             info["pelvis_acceleration"],
             self._omega,
             self.foot_force_scale,
+            self.speed_error_scale,
         )
 
     def weighted_terms(self, info: dict) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -21,7 +21,7 @@ from sb3_gaits.rewards import (
 )
 from sb3_gaits.rewards import omega as locomotion_weight
 from sb3_gaits.rewards.gait import DEFAULT_KAPPA
-from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE
+from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
 
 
 def foot_symmetry_error(foot_position: NDArray) -> float:
@@ -57,6 +57,8 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     :param kappa: Von Mises concentration.
     :param random_start_phase: start each episode at a random cycle time.
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
+    :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
+        :class:`PeriodicGaitWrapper`).
     """
 
     def __init__(
@@ -71,6 +73,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         kappa: float = DEFAULT_KAPPA,
         random_start_phase: bool = True,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
+        speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
     ):
         self.swing_range = swing_range
         self.stand_swing_range = stand_swing_range
@@ -84,6 +87,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
             weights,
             random_start_phase,
             foot_force_scale=foot_force_scale,
+            speed_error_scale=speed_error_scale,
         )
 
     def sample_gait(self, rng: np.random.Generator):

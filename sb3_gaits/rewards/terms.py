@@ -24,7 +24,9 @@ Array = NDArray[np.float64]
 # (README, "Trained agents").
 PAPER_FOOT_FORCE_SCALE = 10.0  # N
 SPEED_RATE = 2.0  # times omega, on ||v||^2
-VELOCITY_ERROR_RATE = 2.0  # times omega, on |v_des - v|
+# Speed error, times omega, as a scale: the Appendix's rate 2 on |v_des - v| is |v_des - v| /
+# 0.5 m/s. A larger scale keeps a large error (a start from rest) from saturating the kernel.
+PAPER_SPEED_ERROR_SCALE = 0.5  # m/s
 ORIENTATION_RATE = 3.0  # on 1 - (q . q_des)^2
 ACTION_DIFF_RATE = 5.0  # on ||a_t - a_{t-1}||
 TORQUE_RATE = 0.05  # on ||tau||
@@ -66,10 +68,20 @@ def q_foot_speed(velocity: ArrayLike, omega: ArrayLike = 1.0) -> Array:
     return 1.0 - np.exp(-SPEED_RATE * np.asarray(omega) * _norm(velocity) ** 2)
 
 
-def q_speed_error(desired: ArrayLike, actual: ArrayLike, omega: ArrayLike = 1.0) -> Array:
-    """q_xdot / q_ydot = 1 - exp(-2 * omega * |desired - actual|) (Appendix table), in m/s."""
+def q_speed_error(
+    desired: ArrayLike,
+    actual: ArrayLike,
+    omega: ArrayLike = 1.0,
+    scale: float = PAPER_SPEED_ERROR_SCALE,
+) -> Array:
+    """q_xdot / q_ydot = 1 - exp(-omega * |desired - actual| / scale), in m/s.
+
+    The default scale, 0.5 m/s, is the Appendix table's 1 - exp(-2 * omega * |error|).
+
+    :param scale: speed error (m/s, at omega = 1) at which q reaches 1 - 1/e.
+    """
     error = np.abs(np.asarray(desired, dtype=np.float64) - np.asarray(actual, dtype=np.float64))
-    return 1.0 - np.exp(-VELOCITY_ERROR_RATE * np.asarray(omega) * error)
+    return 1.0 - np.exp(-np.asarray(omega) * error / scale)
 
 
 def q_orientation(quat: ArrayLike, quat_desired: ArrayLike) -> Array:
@@ -139,6 +151,7 @@ def step_measurements(
     linear_acceleration: NDArray,
     omega: float = 1.0,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
+    speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
 ) -> Array:
     """All Appendix measurements of one step, for one robot (not batched).
 
@@ -158,6 +171,8 @@ def step_measurements(
     :param linear_acceleration: pelvis translational acceleration without gravity, m/s^2.
     :param omega: locomotion weight, see :func:`omega`.
     :param foot_force_scale: force scale of q_frc, N (see :func:`q_foot_force`).
+    :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
+        :func:`q_speed_error`).
     :return: array of 10 q values: force left, force right, speed left, speed right, x speed,
         y speed, orientation, action difference, torque, pelvis acceleration.
     """
@@ -186,21 +201,26 @@ def step_measurements(
     return np.array(
         [
             1.0 - exp(-k * v)
-            for k, v in zip(_rates(float(omega), float(foot_force_scale)), x, strict=True)
+            for k, v in zip(
+                _rates(float(omega), float(foot_force_scale), float(speed_error_scale)),
+                x,
+                strict=True,
+            )
         ]
     )
 
 
 @functools.lru_cache(maxsize=256)
-def _rates(omega: float, foot_force_scale: float) -> tuple[float, ...]:
+def _rates(omega: float, foot_force_scale: float, speed_error_scale: float) -> tuple[float, ...]:
     force_rate = omega / foot_force_scale**2
+    speed_error_rate = omega / speed_error_scale
     return (
         force_rate,
         force_rate,
         SPEED_RATE * omega,
         SPEED_RATE * omega,
-        VELOCITY_ERROR_RATE * omega,
-        VELOCITY_ERROR_RATE * omega,
+        speed_error_rate,
+        speed_error_rate,
         ORIENTATION_RATE,
         ACTION_DIFF_RATE,
         TORQUE_RATE,
