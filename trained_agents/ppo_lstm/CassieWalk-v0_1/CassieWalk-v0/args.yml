@@ -19,8 +19,9 @@
       moving_start_prob: 0.0
       period: 0.6
       physics_dt: 1kHz
+      speed_error_scale: 1.0
       weights:
-        cmd: 1.0
+        cmd: 2.0
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -68,7 +69,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2346926031
+    - 2774074500
   - - storage
     - null
   - - study_name
@@ -78,7 +79,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/walk/rl_model_86500000_steps.zip
+    - logs/ppo_lstm/CassieWalk-v0_3/rl_model_97000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -19,8 +19,9 @@
       moving_start_prob: 0.25
       period: 0.6
       physics_dt: 1kHz
+      speed_error_scale: 1.0
       weights:
-        cmd: 1.0
+        cmd: 2.0
   - - gae_lambda
     - 0.95
   - - gamma
