@@ -549,20 +549,27 @@ def test_skipping_sensors_in_substeps_leaves_trajectory_and_readings_unchanged()
     assert np.abs(base.foot_forces()).max() > 1.0  # the readings compared were real contacts
 
 
-@pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
-def test_foot_force_scale_sets_the_force_kernel(env_id):
-    from sb3_gaits.rewards import component_weights, omega, q_foot_force
+def _weighted_random_steps(env: gym.Env, seed: int, steps: int):
+    """Yield (component weights, gait, info) of up to ``steps`` small random actions."""
+    from sb3_gaits.rewards import component_weights
 
-    env = gym.make(env_id, foot_force_scale=100.0)
-    env.reset(seed=4)
-    rng = np.random.default_rng(4)
-    loaded = 0
-    for _ in range(20):
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
         gait, phi = env.get_wrapper_attr("gait"), env.get_wrapper_attr("phi")
         _, _, terminated, truncated, info = env.step(rng.uniform(-0.2, 0.2, 30))
         if terminated or truncated:
-            break
-        w = component_weights(gait.expected_coefficients(phi))
+            return
+        yield component_weights(gait.expected_coefficients(phi)), gait, info
+
+
+@pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
+def test_foot_force_scale_sets_the_force_kernel(env_id):
+    from sb3_gaits.rewards import omega, q_foot_force
+
+    env = gym.make(env_id, foot_force_scale=100.0)
+    loaded = 0
+    for w, gait, info in _weighted_random_steps(env, 4, 20):
         q = q_foot_force(info["foot_force"], omega(gait.swing_ratio), 100.0)
         assert info["reward_foot_force_left"] == pytest.approx(w[0] * q[0], abs=1e-12)
         assert info["reward_foot_force_right"] == pytest.approx(w[1] * q[1], abs=1e-12)
@@ -578,17 +585,12 @@ def test_bad_foot_force_scale_is_refused(scale):
 
 @pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
 def test_speed_error_scale_sets_the_speed_kernel(env_id):
-    from sb3_gaits.rewards import component_weights, omega, q_speed_error
+    from sb3_gaits.rewards import omega, q_speed_error
 
     env = gym.make(env_id, speed_error_scale=2.0, command=(1.5, 0.2))
-    env.reset(seed=5)
-    rng = np.random.default_rng(5)
-    for _ in range(10):
-        gait, phi = env.get_wrapper_attr("gait"), env.get_wrapper_attr("phi")
-        _, _, terminated, truncated, info = env.step(rng.uniform(-0.2, 0.2, 30))
-        if terminated or truncated:
-            break
-        w = component_weights(gait.expected_coefficients(phi))
+    steps = 0
+    for w, gait, info in _weighted_random_steps(env, 5, 10):
+        steps += 1
         om, (cx, cy), (vx, vy) = (
             omega(gait.swing_ratio),
             info["command"],
@@ -599,6 +601,7 @@ def test_speed_error_scale_sets_the_speed_kernel(env_id):
         assert info["reward_y_speed"] == pytest.approx(w[5] * q_y, abs=1e-12)
         if om > 0.5:  # a locomotion gait, where the two rates differ
             assert q_x != pytest.approx(q_speed_error(cx, vx, om), abs=1e-6)
+    assert steps == 10  # every step was checked: none ended the episode
 
 
 @pytest.mark.parametrize("scale", [0.0, -0.5, float("nan"), float("inf")])
