@@ -34,6 +34,13 @@ from sb3_gaits.rewards import omega as locomotion_weight
 from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
 
 
+def _positive_scale(name: str, value: float, what: str) -> float:
+    """``value`` as a float, or ``ValueError`` naming ``name`` unless it is finite and > 0."""
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive {what}, got {value!r}")
+    return float(value)
+
+
 class PeriodicGaitWrapper(gym.Wrapper):
     """Adds the paper's gait inputs and E[R] to a biped env that measures its feet.
 
@@ -90,16 +97,12 @@ class PeriodicGaitWrapper(gym.Wrapper):
     ):
         super().__init__(env)
         self.contact_threshold = float(contact_threshold)
-        if not (math.isfinite(foot_force_scale) and foot_force_scale > 0):
-            raise ValueError(
-                f"foot_force_scale must be a positive number of newtons, got {foot_force_scale!r}"
-            )
-        self.foot_force_scale = float(foot_force_scale)
-        if not (math.isfinite(speed_error_scale) and speed_error_scale > 0):
-            raise ValueError(
-                f"speed_error_scale must be a positive speed in m/s, got {speed_error_scale!r}"
-            )
-        self.speed_error_scale = float(speed_error_scale)
+        self.foot_force_scale = _positive_scale(
+            "foot_force_scale", foot_force_scale, "number of newtons"
+        )
+        self.speed_error_scale = _positive_scale(
+            "speed_error_scale", speed_error_scale, "speed in m/s"
+        )
         self._reward_keys = [f"reward_{name}" for name in self.term_names]
         self._use_gait(make_gait(gait))
         self.weights = RewardWeights.coerce(weights)
