@@ -63,12 +63,17 @@ class EvaluationResult:
 
 
 def find_vecnormalize(agent: Path, env_id: str) -> Path | None:
-    """The VecNormalize statistics that belong to ``agent``, in rl-zoo's layouts."""
+    """The VecNormalize statistics that belong to ``agent``, in rl-zoo's layouts.
+
+    A checkpoint's own statistics come first: in a run folder ``<env_id>/vecnormalize.pkl``
+    is those of the final or best model, saved at another sample count than
+    ``rl_model_<N>_steps.zip``.
+    """
     from sb3_gaits.zoo import checkpoint_stats_path
 
     for candidate in (
-        agent.parent / env_id / "vecnormalize.pkl",
         checkpoint_stats_path(agent),
+        agent.parent / env_id / "vecnormalize.pkl",
         agent.parent / "vecnormalize.pkl",
     ):
         if candidate.is_file():
