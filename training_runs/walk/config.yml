@@ -19,9 +19,9 @@
       moving_start_prob: 0.25
       period: 0.6
       physics_dt: 1kHz
-      speed_error_scale: 1.0
+      speed_error_scale: 1.25
       weights:
-        cmd: 2.0
+        cmd: 3.0
   - - gae_lambda
     - 0.95
   - - gamma

@@ -19,9 +19,9 @@
       moving_start_prob: 0.0
       period: 0.6
       physics_dt: 1kHz
-      speed_error_scale: 1.0
+      speed_error_scale: 1.25
       weights:
-        cmd: 2.0
+        cmd: 3.0
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -69,7 +69,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2774074500
+    - 3415331009
   - - storage
     - null
   - - study_name
@@ -79,7 +79,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieWalk-v0_3/rl_model_97000000_steps.zip
+    - training_runs/walk/rl_model_102000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
