@@ -39,6 +39,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             dynamics_randomization=not args.no_randomization,
             seed=args.seed,
             mirror=args.mirror,
+            env_kwargs=args.env_kwargs,
         )
     except ValueError as err:
         print(f"sb3-gaits evaluate: {err}", file=sys.stderr)
@@ -153,6 +154,8 @@ PASS_THROUGH = {
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from rl_zoo3.utils import StoreDict  # rl-zoo's KEY:VALUE parser, as its --env-kwargs
+
     parser = argparse.ArgumentParser(
         prog="sb3-gaits", description="Periodic reward composition for bipedal gaits."
     )
@@ -196,6 +199,13 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=int, default=0)
     evaluate.add_argument("--figure", help="write the Fig. 5 force profile to this image")
     evaluate.add_argument("--json", action="store_true", help="print the rows as JSON")
+    evaluate.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        action=StoreDict,
+        default={},
+        help="env keywords replacing the agent's own, as for train (e.g. physics_dt:\"'500Hz'\")",
+    )
     evaluate.add_argument(
         "--mirror",
         action="store_true",

@@ -144,6 +144,7 @@ def evaluate_agent(
     seed: int = 0,
     deterministic: bool = True,
     mirror: bool = False,
+    env_kwargs: dict | None = None,
 ) -> EvaluationResult:
     """Run ``episodes`` episodes of ``steps`` steps at each commanded forward speed.
 
@@ -164,6 +165,8 @@ def evaluate_agent(
         (a - M_a(a_mirrored))^2 (normalized action units; 0 for a perfectly symmetric policy).
         The training loss ``train/mirror_loss`` is the same quantity on the stochastic
         training pieces.
+    :param env_kwargs: env keywords that replace the agent's own, for example
+        ``{"physics_dt": "500Hz"}`` to run it at another physics rate than it was trained at.
     """
     import sb3_gaits  # noqa: F401  (registers the envs)
     from sb3_gaits.zoo import load_model
@@ -173,7 +176,7 @@ def evaluate_agent(
     agent, env_id = resolve_agent(agent, env_id)
     model = load_model(agent, "agent")
     stats = find_vecnormalize(agent, env_id)
-    trained_with = replay_env_kwargs(agent, env_id)
+    trained_with = {**replay_env_kwargs(agent, env_id), **(env_kwargs or {})}
     rows, records = [], {}
     spec = None
     for vx in speeds:

@@ -8,7 +8,10 @@ set, seeds given to ``seed()`` apply at the next ``reset()``, and ``get_attr``, 
 
 Ray itself: an existing cluster is joined through ``RAY_ADDRESS`` (or ``address=``); otherwise
 a local Ray starts, and stops again when the VecEnv closes. A crashed env or actor raises
-``RayEnvError`` naming the env indices, instead of hanging.
+``RayEnvError`` naming the env indices, instead of hanging. So does an actor that does not
+start: each actor must be built and answer once within ``startup_timeout_s`` (an actor that
+Ray cannot place, because other actors hold the CPUs it asks for, would otherwise wait for
+ever), and that error lists the Ray resources it saw.
 """
 
 from __future__ import annotations
@@ -94,6 +97,32 @@ class EnvGroup:
         return None
 
 
+def _resources_seen(ray) -> str:
+    """The cluster's CPUs in all and free now, for error messages."""
+    total = ray.cluster_resources().get("CPU", 0.0)
+    free = ray.available_resources().get("CPU", 0.0)
+    return f"{total:g} CPUs in the cluster, {free:g} free"
+
+
+def start_or_join_ray(address: str | None = None, **init_kwargs: Any) -> bool:
+    """Make sure this process is connected to Ray; return whether it started a local Ray
+    (which the caller then stops with ``ray.shutdown()``).
+
+    Already connected: nothing to do. ``address`` or ``RAY_ADDRESS``: join that cluster.
+    Otherwise a local Ray starts, bound to loopback (``127.0.0.1``) with no dashboard: it
+    serves this process alone, so nothing else on the network needs to reach it.
+    ``init_kwargs`` go to ``ray.init`` and override those defaults.
+    """
+    ray = _ray()
+    if ray.is_initialized():
+        return False
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    if address is None:
+        init_kwargs = {"_node_ip_address": "127.0.0.1", "include_dashboard": False, **init_kwargs}
+    ray.init(address=address, **init_kwargs)
+    return True
+
+
 def _ray():
     try:
         import ray
@@ -109,10 +138,15 @@ class RayVecEnv(VecEnv):
 
     :param env_fns: one constructor per environment, as for ``SubprocVecEnv``.
     :param envs_per_actor: environments per actor (the last actor may hold fewer).
-    :param address: Ray cluster address; default ``RAY_ADDRESS``, else a local Ray is started.
+    :param address: Ray cluster address; default ``RAY_ADDRESS``, else a local Ray is started
+        (see :func:`start_or_join_ray`).
     :param actor_options: options for each actor (``num_cpus``, ``resources``, ...); default
         ``{"num_cpus": 1}``.
-    :param timeout_s: the longest wait for an actor's answer before giving up with an error.
+    :param timeout_s: the longest wait for an actor's answer to a step, reset or other call
+        before giving up with an error.
+    :param startup_timeout_s: the longest wait for the actors to be placed, built and to give
+        their first answer (the spaces); past it, ``RayEnvError`` names the envs that did not
+        start and the Ray resources seen.
     :param ray_init_kwargs: extra ``ray.init`` arguments when this VecEnv starts Ray.
     """
 
@@ -123,18 +157,18 @@ class RayVecEnv(VecEnv):
         address: str | None = None,
         actor_options: dict[str, Any] | None = None,
         timeout_s: float = 600.0,
+        startup_timeout_s: float = 60.0,
         ray_init_kwargs: dict[str, Any] | None = None,
     ):
         if envs_per_actor < 1:
             raise ValueError(f"envs_per_actor must be >= 1, got {envs_per_actor}")
+        for name, value in (("timeout_s", timeout_s), ("startup_timeout_s", startup_timeout_s)):
+            if not value > 0:
+                raise ValueError(f"{name} must be a positive number of seconds, got {value}")
         ray = _ray()
-        self._started_ray = False
-        if not ray.is_initialized():
-            ray.init(
-                address=address or os.environ.get("RAY_ADDRESS") or None, **(ray_init_kwargs or {})
-            )
-            self._started_ray = True
+        self._started_ray = start_or_join_ray(address, **(ray_init_kwargs or {}))
         self.timeout_s = float(timeout_s)
+        self.startup_timeout_s = float(startup_timeout_s)
         self.envs_per_actor = int(envs_per_actor)
         n_envs = len(env_fns)
         self._groups = [
@@ -142,13 +176,14 @@ class RayVecEnv(VecEnv):
             for i in range(0, n_envs, envs_per_actor)
         ]
         actor_options = actor_options or {"num_cpus": 1}
+        self._actor_options = dict(actor_options)
         wanted = actor_options.get("num_cpus", 1) * len(self._groups)
-        available = ray.cluster_resources().get("CPU", 0.0)
-        if wanted > available:
-            # Actors that cannot be placed wait forever: say so now instead.
+        total = ray.cluster_resources().get("CPU", 0.0)
+        if wanted > total:
+            # Actors that can never be placed would wait for ever: say so now instead.
             raise ValueError(
                 f"{len(self._groups)} env actors with num_cpus={actor_options.get('num_cpus', 1)}"
-                f" need {wanted:g} CPUs, the Ray cluster has {available:g}; raise envs_per_actor"
+                f" need {wanted:g} CPUs, the Ray cluster has {total:g}; raise envs_per_actor"
                 " or lower actor_options['num_cpus']"
             )
         remote = ray.remote(**actor_options)(EnvGroup)
@@ -157,8 +192,9 @@ class RayVecEnv(VecEnv):
             for g in self._groups
         ]
         self._where = [(a, k) for a, g in enumerate(self._groups) for k in range(len(g))]
-        # Every actor answers once before the first step, so a failing constructor shows here.
-        spaces = self._get([a.spaces.remote() for a in self._actors], self._groups)
+        # Every actor answers once before the first step, so a failing constructor, or an
+        # actor Ray cannot place, shows here and not as a silent wait.
+        spaces = self._wait_for_startup([a.spaces.remote() for a in self._actors])
         observation_space, action_space, render_mode = spaces[0]
         super().__init__(n_envs, observation_space, action_space)
         self.render_mode = render_mode
@@ -166,6 +202,26 @@ class RayVecEnv(VecEnv):
         self.closed = False
 
     # --- plumbing --------------------------------------------------------------------------------
+    def _wait_for_startup(self, futures: list) -> list:
+        """The actors' first answers, or ``RayEnvError`` naming the envs whose actors did not
+        start within ``startup_timeout_s`` and the Ray resources seen."""
+        ray = _ray()
+        _, late = ray.wait(futures, num_returns=len(futures), timeout=self.startup_timeout_s)
+        if late:
+            envs = [i for f, g in zip(futures, self._groups, strict=True) if f in late for i in g]
+            message = (
+                f"env(s) {envs}: their Ray actors were not placed, built and answering (the"
+                f" first call, spaces) within startup_timeout_s={self.startup_timeout_s:g} s."
+                f" Ray resources: {_resources_seen(ray)}. Each actor asks for"
+                f" {self._actor_options}; other actors (another RayVecEnv, say) may hold the"
+                " CPUs: raise envs_per_actor, lower actor_options['num_cpus'] or start Ray with"
+                " more CPUs"
+            )
+            for actor in self._actors:
+                ray.kill(actor)
+            raise RayEnvError(message)
+        return self._get(futures, self._groups)
+
     def _get(self, futures: list, groups: list[list[int]]) -> list:
         """Wait for the actors' answers; a failure names the environments it concerns."""
         ray = _ray()

@@ -7,15 +7,14 @@ Layout of ``OUT``::
     OUT/runs/<gait>_seed<seed>/DONE       written last: a resumed sweep skips the run
     OUT/summary.json                      every finished run's evaluation, one row per speed
 
-Ray: ``RAY_ADDRESS`` joins a cluster, otherwise a local Ray starts and stops at the end. An
-interrupt (Ctrl-C) cancels the running tasks and stops a Ray it started, leaving no worker
-processes behind; finished runs keep their ``DONE`` markers.
+Ray: ``RAY_ADDRESS`` joins a cluster, otherwise a local Ray (bound to loopback) starts and
+stops at the end. An interrupt (Ctrl-C) cancels the running tasks and stops a Ray it started,
+leaving no worker processes behind; finished runs keep their ``DONE`` markers.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -93,20 +92,14 @@ def sweep(
     """
     import ray
 
+    from sb3_gaits.ray_vec_env import start_or_join_ray
     from sb3_gaits.rewards import make_gait
 
     for gait in gaits:
         make_gait(gait)  # an unknown name fails here, listing the presets
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    started = False
-    if not ray.is_initialized():
-        ray.init(
-            address=os.environ.get("RAY_ADDRESS") or None,
-            include_dashboard=False,
-            log_to_driver=False,
-        )
-        started = True
+    started = start_or_join_ray(log_to_driver=False)
     task = ray.remote(num_cpus=cpus_per_run, max_retries=0)(train_and_evaluate)
     pending = {}
     try:

@@ -5,9 +5,11 @@ All of rl-zoo3's flags work (``-n``, ``--env-kwargs``, ``--vec-env subproc``, ``
 that also step the actor during rollouts, :class:`sb3_gaits.actor_workers.ActorWorkerVecEnv`:
 the fastest choice on one machine) and ``--vec-env ray`` (environments in Ray actors,
 :class:`sb3_gaits.ray_vec_env.RayVecEnv`; ``--envs-per-actor N`` of them per actor; a cluster
-is joined through ``RAY_ADDRESS``). Defaults filled in when not given: ``--algo ppo_lstm``
-(our :class:`MirrorRecurrentPPO`), ``--conf-file zoo_configs/ppo_lstm.yml``, ``--gym-packages
-sb3_gaits`` and the progress bar. ``--gait NAME`` is short for ``--env CassieName-v0``.
+is joined through ``RAY_ADDRESS``, else a local Ray starts; ``--ray-startup-timeout S``, 60 by
+default, is how long the actors may take to start). Defaults filled in when not given:
+``--algo ppo_lstm`` (our :class:`MirrorRecurrentPPO`), ``--conf-file zoo_configs/ppo_lstm.yml``,
+``--gym-packages sb3_gaits`` and the progress bar. ``--gait NAME`` is short for
+``--env CassieName-v0``.
 
 Example::
 
@@ -33,14 +35,14 @@ from sb3_gaits.zoo import (
 
 def main(argv: Sequence[str] | None = None) -> None:
     argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
-    argv, vec_env, envs_per_actor = extract_vec_env_options(argv)
+    argv, vec_env, ray_kwargs = extract_vec_env_options(argv)
     if not CONF_FILE.is_file() and not has_flag(argv, "-conf", "--conf-file"):
         # zoo_configs/ sits beside the package in a source checkout (pip install -e .).
         raise SystemExit(
             f"sb3_gaits.train: the default conf file {CONF_FILE} is missing (install sb3-gaits "
             "from a source checkout with pip install -e ., or pass --conf-file)"
         )
-    use_vec_env(vec_env, envs_per_actor)
+    use_vec_env(vec_env, ray_kwargs)
     argv = with_defaults(
         argv,
         [

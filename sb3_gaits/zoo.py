@@ -49,7 +49,9 @@ def checkpoint_stats_path(agent: str | Path) -> Path:
 def _experiment_manager_class():
     from rl_zoo3.exp_manager import ExperimentManager
     from stable_baselines3.common.callbacks import CheckpointCallback
-    from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+
+    from sb3_gaits.ray_vec_env import RayVecEnv  # imports without Ray; Ray loads on use
 
     class GaitExperimentManager(ExperimentManager):
         """rl-zoo's experiment manager with resumable checkpoints: every checkpoint saves the
@@ -76,6 +78,19 @@ def _experiment_manager_class():
                 if self._eval_env_kwargs_args is None:
                     self.eval_env_kwargs = merged
             return hyperparams, saved
+
+        def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False):
+            # The eval env steps only between rollouts: on Ray it would hold an actor's CPU
+            # for nothing, and on a small machine keep the training actors from being placed
+            # (the cause of the old `--vec-env ray` hang). It runs in this process instead.
+            if not eval_env or not issubclass(self.vec_env_class, RayVecEnv):
+                return super().create_envs(n_envs, eval_env, no_log)
+            saved = self.vec_env_class, self.vec_env_kwargs
+            self.vec_env_class, self.vec_env_kwargs = DummyVecEnv, {}
+            try:
+                return super().create_envs(n_envs, eval_env, no_log)
+            finally:
+                self.vec_env_class, self.vec_env_kwargs = saved
 
         def create_callbacks(self) -> None:
             super().create_callbacks()
@@ -116,36 +131,48 @@ EXTRA_VEC_ENVS = {
 }
 
 
-def extract_vec_env_options(argv: Sequence[str]) -> tuple[list[str], str | None, int]:
-    """Take ``--vec-env ray|actor-workers`` and ``--envs-per-actor N`` out of ``argv``
-    (rl-zoo3 knows neither); return the rest, the VecEnv asked for (None: rl-zoo's own
-    ``dummy``/``subproc``, left in the rest) and N (Ray only)."""
-    argv, rest, vec_env, per_actor = list(argv), [], None, 1
+#: Ray-only flags of ``sb3_gaits.train``: flag -> (RayVecEnv keyword, type, what it takes).
+RAY_FLAGS = {
+    "--envs-per-actor": ("envs_per_actor", int, "a whole number"),
+    "--ray-startup-timeout": ("startup_timeout_s", float, "a number of seconds"),
+}
+
+
+def extract_vec_env_options(argv: Sequence[str]) -> tuple[list[str], str | None, dict]:
+    """Take ``--vec-env ray|actor-workers`` and the Ray flags (:data:`RAY_FLAGS`) out of
+    ``argv`` (rl-zoo3 knows none of them); return the rest, the VecEnv asked for (None:
+    rl-zoo's own ``dummy``/``subproc``, left in the rest) and the ``RayVecEnv`` keywords."""
+    argv, rest, vec_env, ray_kwargs = list(argv), [], None, {}
+    flags = ("--vec-env", *RAY_FLAGS)
     i = 0
     while i < len(argv):
         word = argv[i]
-        if word in ("--vec-env", "--envs-per-actor") and i + 1 < len(argv):
+        if word in flags and i + 1 < len(argv):
             key, value, i = word, argv[i + 1], i + 2
-        elif word.startswith(("--vec-env=", "--envs-per-actor=")):
+        elif word.split("=", 1)[0] in flags and "=" in word:
             key, value = word.split("=", 1)
             i += 1
         else:
             rest.append(word)
             i += 1
             continue
-        if key == "--envs-per-actor":
-            per_actor = int(value)
+        if key in RAY_FLAGS:
+            name, kind, what = RAY_FLAGS[key]
+            try:
+                ray_kwargs[name] = kind(value)
+            except ValueError:
+                raise ValueError(f"{key} takes {what}, got {value!r}") from None
         elif value in EXTRA_VEC_ENVS:
             vec_env = value
         else:
             rest += [key, value]
-    return rest, vec_env, per_actor
+    return rest, vec_env, ray_kwargs
 
 
-def use_vec_env(vec_env: str | None, envs_per_actor: int = 1) -> None:
+def use_vec_env(vec_env: str | None, ray_kwargs: dict | None = None) -> None:
     """Make rl-zoo's experiments in this process build their envs as ``vec_env`` (a key of
-    :data:`EXTRA_VEC_ENVS`; Ray with ``envs_per_actor`` envs per actor), or (None) as
-    rl-zoo's ``--vec-env`` says."""
+    :data:`EXTRA_VEC_ENVS`; Ray with the ``RayVecEnv`` keywords ``ray_kwargs``), or (None)
+    as rl-zoo's ``--vec-env`` says."""
     import importlib
 
     import rl_zoo3.exp_manager
@@ -160,7 +187,7 @@ def use_vec_env(vec_env: str | None, envs_per_actor: int = 1) -> None:
         raise ValueError(f"unknown --vec-env {vec_env!r}; choose from {sorted(EXTRA_VEC_ENVS)}")
     module, name = EXTRA_VEC_ENVS[vec_env].rsplit(".", 1)
     manager.default_vec_env_cls = getattr(importlib.import_module(module), name)
-    manager.extra_vec_env_kwargs = {"envs_per_actor": envs_per_actor} if vec_env == "ray" else {}
+    manager.extra_vec_env_kwargs = dict(ray_kwargs or {}) if vec_env == "ray" else {}
 
 
 def install_algorithm() -> None:

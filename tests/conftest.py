@@ -37,3 +37,19 @@ def tiny_train_args(env_id: str, n_samples: int, folder, *extra: str) -> list[st
         *extra,
         *TINY_TRAINING,
     ]
+
+
+def ray_and_child_processes(root_pid: int) -> set[int]:
+    """The pids of every Ray process on this machine and of ``root_pid``'s descendants."""
+    import psutil
+
+    procs = set()
+    for p in psutil.process_iter(["pid", "cmdline"]):
+        cmd = " ".join(p.info["cmdline"] or [])
+        if "raylet" in cmd or "gcs_server" in cmd or "ray::" in cmd or "default_worker" in cmd:
+            procs.add(p.info["pid"])
+    try:
+        procs |= {c.pid for c in psutil.Process(root_pid).children(recursive=True)}
+    except psutil.NoSuchProcess:
+        pass
+    return procs

@@ -165,18 +165,44 @@ def test_failing_constructor_names_the_env():
         RayVecEnv([Exploding, broken], envs_per_actor=1)
 
 
+def test_actor_that_cannot_be_placed_is_an_error_naming_the_resources():
+    holder = RayVecEnv([Exploding] * 4, envs_per_actor=1)  # every one of the 4 CPUs
+    try:
+        with pytest.raises(RayEnvError) as caught:
+            RayVecEnv([Exploding], envs_per_actor=1, startup_timeout_s=3)
+        message = str(caught.value)
+        assert message.startswith("env(s) [0]: their Ray actors were not placed")
+        assert "startup_timeout_s=3 s" in message and "first call, spaces" in message
+        assert "4 CPUs in the cluster, 0 free" in message
+        holder.reset()  # the failed VecEnv left the running one alone
+    finally:
+        holder.close()
+
+
+@pytest.mark.parametrize("key", ["timeout_s", "startup_timeout_s"])
+def test_bad_timeouts(key):
+    with pytest.raises(ValueError, match=f"{key} must be a positive number of seconds"):
+        RayVecEnv([Exploding], **{key: 0})
+
+
 def test_extract_vec_env_options():
     from sb3_gaits.zoo import extract_vec_env_options
 
     argv = ["--env", "X", "--vec-env", "ray", "--envs-per-actor", "3"]
-    assert extract_vec_env_options(argv) == (["--env", "X"], "ray", 3)
-    assert extract_vec_env_options(["--vec-env=ray"]) == ([], "ray", 1)
-    assert extract_vec_env_options(["--vec-env", "actor-workers"]) == ([], "actor-workers", 1)
+    assert extract_vec_env_options(argv) == (["--env", "X"], "ray", {"envs_per_actor": 3})
+    assert extract_vec_env_options(["--vec-env=ray", "--ray-startup-timeout=5"]) == (
+        [],
+        "ray",
+        {"startup_timeout_s": 5.0},
+    )
+    assert extract_vec_env_options(["--vec-env", "actor-workers"]) == ([], "actor-workers", {})
     assert extract_vec_env_options(["--vec-env", "subproc", "-n", "5"]) == (
         ["--vec-env", "subproc", "-n", "5"],
         None,
-        1,
+        {},
     )
+    with pytest.raises(ValueError, match="--envs-per-actor takes a whole number, got 'two'"):
+        extract_vec_env_options(["--envs-per-actor", "two"])
 
 
 @needs_model

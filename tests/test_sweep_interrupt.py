@@ -7,7 +7,7 @@ import sys
 import time
 
 import pytest
-from conftest import TINY_TRAINING
+from conftest import TINY_TRAINING, ray_and_child_processes
 
 pytest.importorskip("ray")
 psutil = pytest.importorskip("psutil")
@@ -15,19 +15,6 @@ psutil = pytest.importorskip("psutil")
 pytestmark = pytest.mark.skipif(
     not os.environ.get("MENAGERIE_ROOT"), reason="no offline Cassie model (MENAGERIE_ROOT)"
 )
-
-
-def descendants_and_ray(root_pid):
-    procs = set()
-    for p in psutil.process_iter(["pid", "cmdline"]):
-        cmd = " ".join(p.info["cmdline"] or [])
-        if "raylet" in cmd or "gcs_server" in cmd or "ray::" in cmd or "default_worker" in cmd:
-            procs.add(p.info["pid"])
-    try:
-        procs |= {c.pid for c in psutil.Process(root_pid).children(recursive=True)}
-    except psutil.NoSuchProcess:
-        pass
-    return procs
 
 
 def _sigint_as_in_a_terminal():
@@ -39,7 +26,7 @@ def _sigint_as_in_a_terminal():
 
 
 def test_interrupted_sweep_leaves_no_processes(tmp_path):
-    before = descendants_and_ray(os.getpid())
+    before = ray_and_child_processes(os.getpid())
     cmd = [
         sys.executable,
         "-m",
@@ -79,7 +66,7 @@ def test_interrupted_sweep_leaves_no_processes(tmp_path):
     assert sweep.returncode == 130, output[-3000:]
     assert "stopping 2 unfinished runs" in output
     time.sleep(5)
-    left = descendants_and_ray(os.getpid()) - before
+    left = ray_and_child_processes(os.getpid()) - before
     alive = [p for p in left if psutil.pid_exists(p)]
     assert not alive, [psutil.Process(p).cmdline() for p in alive if psutil.pid_exists(p)]
     assert not list(tmp_path.glob("runs/*/DONE"))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -98,7 +99,56 @@ ROBOT_OBSERVATION_MIRROR = SignedPermutation.concatenate(
     ]
 )
 
-PHYSICS_PRESETS = {"2kHz": 0.0005, "1kHz": 0.001}
+
+@dataclass(frozen=True)
+class PhysicsPreset:
+    """A physics rate: MuJoCo's timestep, integrator and constraint-solver settings.
+
+    :param timestep: seconds per physics step (PD control runs at the same rate).
+    :param integrator: a ``mujoco.mjtIntegrator`` name without its prefix (``"euler"``,
+        ``"implicitfast"``, ...). ``implicitfast`` integrates the PD servos' damping
+        implicitly, which keeps coarser steps stable.
+    :param iterations: most constraint-solver iterations per step; None keeps the model's.
+    :param tolerance: the solver's stopping tolerance; None keeps the model's.
+    """
+
+    timestep: float
+    integrator: str = "euler"
+    iterations: int | None = None
+    tolerance: float | None = None
+
+    def apply(self, opt: mujoco.MjOption) -> None:
+        opt.timestep = self.timestep
+        opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{self.integrator.upper()}")
+        if self.iterations is not None:
+            opt.iterations = self.iterations
+        if self.tolerance is not None:
+            opt.tolerance = self.tolerance
+
+
+#: Named physics rates for ``physics_dt=``. ``2kHz`` is the paper's; ``500Hz`` is a quarter
+#: of its cost per policy step, checked against 1 kHz for stability and contact forces
+#: (BENCHMARKS.md, "Physics presets").
+PHYSICS_PRESETS = {
+    "2kHz": PhysicsPreset(0.0005),
+    "1kHz": PhysicsPreset(0.001),
+    "500Hz": PhysicsPreset(0.002, "implicitfast"),
+}
+
+
+def physics_preset(physics_dt: float | str | PhysicsPreset) -> PhysicsPreset:
+    """The :class:`PhysicsPreset` of a preset name, a timestep in seconds (Euler, the model's
+    solver settings) or a preset itself."""
+    if isinstance(physics_dt, PhysicsPreset):
+        return physics_dt
+    if isinstance(physics_dt, str):
+        if physics_dt not in PHYSICS_PRESETS:
+            raise ValueError(
+                f"unknown physics preset {physics_dt!r}; valid presets are "
+                f"{', '.join(PHYSICS_PRESETS)} or a timestep in seconds"
+            )
+        return PHYSICS_PRESETS[physics_dt]
+    return PhysicsPreset(float(physics_dt))
 
 
 def _with_foot_sensors(spec: mujoco.MjSpec) -> mujoco.MjSpec:
@@ -188,7 +238,7 @@ class CassieEnv(gym.Env):
     | ``zero_command_prob`` | 0.1 | share of episodes commanded to stand still |
     | ``moving_start_prob`` | 0.0 | share of episodes that start with the pelvis moving (below) |
     | ``reset_noise_scale`` | 0.02 | uniform noise on motor joints (rad) and velocities |
-    | ``physics_dt`` | 0.0005 | physics timestep (s), or a preset name ``"2kHz"``, ``"1kHz"`` |
+    | ``physics_dt`` | 0.0005 | timestep (s), a preset name (``"2kHz"``, ``"1kHz"``, ``"500Hz"``) |
     | ``policy_rate`` | 40.0 | policy steps per second; ``frame_skip = 1 / (rate * dt)`` |
     | ``min_pelvis_height`` | 0.55 | fall height above the floor, m |
     | ``max_tilt`` | 0.35 | fall tilt of the pelvis from upright, rad (20 deg) |
@@ -208,7 +258,8 @@ class CassieEnv(gym.Env):
 
     A 1 kHz physics step (``physics_dt="1kHz"``) halves the cost of a policy step; PD then
     runs at 1 kHz, which the model stays stable at, but contacts and the PD loop are coarser
-    than the paper's 2 kHz.
+    than the paper's 2 kHz. ``"500Hz"`` (2 ms, MuJoCo's ``implicitfast`` integrator, which
+    treats the servos' damping implicitly) quarters it; see :data:`PHYSICS_PRESETS`.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 40}
@@ -232,13 +283,8 @@ class CassieEnv(gym.Env):
         measure_foot_position: bool = False,
         target_scale: Sequence[float] = LEG_TARGET_SCALE,
     ):
-        if isinstance(physics_dt, str):
-            if physics_dt not in PHYSICS_PRESETS:
-                raise ValueError(
-                    f"unknown physics preset {physics_dt!r}; valid presets are "
-                    f"{', '.join(PHYSICS_PRESETS)} or a timestep in seconds"
-                )
-            physics_dt = PHYSICS_PRESETS[physics_dt]
+        physics = physics_preset(physics_dt)
+        physics_dt = physics.timestep
         if not (physics_dt > 0 and policy_rate > 0):
             raise ValueError("physics_dt and policy_rate must be positive")
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -269,7 +315,7 @@ class CassieEnv(gym.Env):
         self.width, self.height = int(width), int(height)
 
         self.model = _with_foot_sensors(load_cassie_spec()).compile()
-        self.model.opt.timestep = float(physics_dt)
+        physics.apply(self.model.opt)
         self._gear = self.model.actuator_gear[:, 0].copy()
         g = self._gear
         # Motor force = P/g * target - P/g^2 * (g q) - D/g^2 * (g qdot), so that the joint
