@@ -204,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         action=StoreDict,
         default={},
-        help="env keywords replacing the agent's own, as for train (e.g. physics_dt:\"'500Hz'\")",
+        help="env keywords replacing the agent's own, as for train (e.g. physics_dt:\"'400Hz'\")",
     )
     evaluate.add_argument(
         "--mirror",
@@ -241,7 +241,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     warm.add_argument("checkpoint", help="rl_model_<N>_steps.zip with its VecNormalize beside it")
     warm.add_argument("dest", help="folder to write rl_model_0_steps.zip and its statistics to")
-    warm.add_argument("--gait", required=True, help="the gait to train next (e.g. hop)")
+    warm.add_argument(
+        "--gait", required=True, help="the gait to train next (e.g. hop), or multi (multi-gait)"
+    )
     warm.add_argument("--from-env", help="env id of the checkpoint (default: its args.yml)")
     warm.set_defaults(handler=_warm_start)
 

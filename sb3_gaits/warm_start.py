@@ -17,9 +17,23 @@ stand in the way of a plain ``-i``, and this module removes both:
   optimizer state are kept).
 
 The result, ``DEST/rl_model_0_steps.zip`` with its statistics beside it, is resumed with
-``python -m sb3_gaits.train --gait NAME -i DEST/rl_model_0_steps.zip ...``. Envs whose gait
-changes every episode (``CassieMultiGait-v0``) are refused: their ratios vary, so a shift of
-constant statistics is the wrong transformation for them.
+``python -m sb3_gaits.train --gait NAME -i DEST/rl_model_0_steps.zip ...``.
+
+A multi-gait target (``--gait multi``, ``CassieMultiGait-v0``) draws a new gait every episode,
+so its ratios vary and a shift of constant statistics is the wrong transformation. Instead:
+
+- the ratio entries' mean and variance are set to those of the env's gait distribution
+  (20,000 draws of its ``sample_gait``), so that the normalized ratios are spread as training
+  will see them, not pinned at +-10 around the walk's constants;
+- the policy's input weights on the ratio entries (the first LSTM layer of the actor and of
+  the critic) are folded into that layer's bias and then set to zero, with their Adam
+  moments. The source gait's ratios were constants, so all those weights ever did was add
+  W x_source (x_source: the source ratios under the source's statistics, which need not be 0:
+  the shipped walk's are about +-0.9) to the layer's input; in the bias they still do, so the
+  warm-started policy, on the source gait, acts exactly as the source did (tested), and
+  training grows the weights as the ratios start to matter.
+
+A multi-gait source is refused: it is resumed with ``-i``, not warm-started.
 
 ``sb3-gaits rescale-targets CHECKPOINT DEST --target-scale ...`` (:func:`rescale_targets`) moves
 a checkpoint to an env with another PD target range, keeping what the policy commands.
@@ -60,17 +74,14 @@ def _gait_wrapper(env: gym.Env):
     return layer
 
 
-def shifted_ratio_statistics(stats, source_wrapper, target_wrapper) -> None:
-    """Shift ``stats.obs_rms.mean`` (a ``VecNormalize``) in place on the phase-ratio entries so
-    that ``target_wrapper``'s ratios normalize as ``source_wrapper``'s did."""
+def _check_layouts(source_wrapper, target_wrapper) -> None:
     from sb3_gaits.envs.multi_gait import MultiGaitWrapper
 
-    for wrapper in (source_wrapper, target_wrapper):
-        if isinstance(wrapper, MultiGaitWrapper):
-            raise ValueError(
-                "warm starts go between single-gait envs (CassieWalk-v0, CassieHop-v0, ...): "
-                "a multi-gait env's phase ratios vary, so shifting constant statistics is wrong"
-            )
+    if isinstance(source_wrapper, MultiGaitWrapper):
+        raise ValueError(
+            "warm starts begin from a single-gait checkpoint (CassieWalk-v0, CassieHop-v0, ...);"
+            " a multi-gait checkpoint goes on training with -i"
+        )
     source_layout = source_wrapper.observation_layout
     target_layout = target_wrapper.observation_layout
     if list(source_layout) != list(target_layout):
@@ -79,9 +90,54 @@ def shifted_ratio_statistics(stats, source_wrapper, target_wrapper) -> None:
             f"{dict(target_layout)}): only gaits with the same number of phases per foot can "
             "share a policy"
         )
-    ratios = source_layout["ratios"]
+
+
+def shifted_ratio_statistics(stats, source_wrapper, target_wrapper) -> None:
+    """Shift ``stats.obs_rms.mean`` (a ``VecNormalize``) in place on the phase-ratio entries so
+    that ``target_wrapper``'s ratios normalize as ``source_wrapper``'s did (single gaits)."""
+    ratios = source_wrapper.observation_layout["ratios"]
     shift = target_wrapper.gait.ratios.ravel() - source_wrapper.gait.ratios.ravel()
     stats.obs_rms.mean[ratios] += shift
+
+
+def sampled_ratio_statistics(stats, multi_gait_wrapper, draws: int = 20_000) -> None:
+    """Set ``stats.obs_rms`` on the phase-ratio entries, in place, to the mean and variance of
+    the ratios of ``draws`` gaits drawn as ``multi_gait_wrapper`` draws them in training."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    ratios = np.stack([multi_gait_wrapper.sample_gait(rng).ratios.ravel() for _ in range(draws)])
+    entries = multi_gait_wrapper.observation_layout["ratios"]
+    stats.obs_rms.mean[entries] = ratios.mean(axis=0)
+    stats.obs_rms.var[entries] = ratios.var(axis=0)
+
+
+def fold_constant_inputs(model, entries: slice, values) -> None:
+    """Move what the observation ``entries`` add to the first LSTM layer of the actor and of
+    the critic when they hold the normalized ``values`` into that layer's bias, then zero
+    their input weights and those weights' Adam moments."""
+    import torch as th
+
+    policy = model.policy
+    state = policy.optimizer.state
+    with th.no_grad():
+        for lstm in (policy.lstm_actor, policy.lstm_critic):
+            weight = lstm.weight_ih_l0
+            x = th.as_tensor(values, dtype=weight.dtype)
+            lstm.bias_ih_l0 += weight[:, entries] @ x
+            weight[:, entries] = 0.0
+            for moment in ("exp_avg", "exp_avg_sq"):
+                if moment in state.get(weight, {}):
+                    state[weight][moment][:, entries] = 0.0
+
+
+def _normalized(stats, values, entries: slice):
+    """``values`` at the observation ``entries``, normalized as ``stats`` normalizes them."""
+    import numpy as np
+
+    rms = stats.obs_rms
+    scaled = (values - rms.mean[entries]) / np.sqrt(rms.var[entries] + stats.epsilon)
+    return np.clip(scaled, -stats.clip_obs, stats.clip_obs)
 
 
 def _checkpoint_stats(checkpoint: Path, purpose: str) -> Path:
@@ -109,7 +165,7 @@ def warm_start(
     trained on ``target_env_id`` with ``-i`` from a sample count of 0.
 
     :param checkpoint: the source checkpoint.
-    :param target_env_id: the single-gait env to train next (e.g. ``CassieHop-v0``).
+    :param target_env_id: the env to train next (e.g. ``CassieHop-v0``, ``CassieMultiGait-v0``).
     :param dest: folder to write (created).
     :param source_env_id: the env the checkpoint was trained on; default: from its
         ``args.yml``.
@@ -118,6 +174,7 @@ def warm_start(
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     import sb3_gaits  # noqa: F401  (registers the envs)
+    from sb3_gaits.envs.multi_gait import MultiGaitWrapper
     from sb3_gaits.evaluation import training_env_kwargs
     from sb3_gaits.zoo import checkpoint_stats_path, load_model
 
@@ -138,11 +195,21 @@ def warm_start(
             )
         # Loaded onto the target env (this checks the spaces the statistics were made for).
         stats = VecNormalize.load(str(stats_path), target)
-        shifted_ratio_statistics(stats, _gait_wrapper(source), _gait_wrapper(target.envs[0]))
+        source_layer, target_layer = _gait_wrapper(source), _gait_wrapper(target.envs[0])
+        _check_layouts(source_layer, target_layer)
+        ratio_entries = target_layer.observation_layout["ratios"]
+        to_multi_gait = isinstance(target_layer, MultiGaitWrapper)
+        if to_multi_gait:
+            source_ratios = _normalized(stats, source_layer.gait.ratios.ravel(), ratio_entries)
+            sampled_ratio_statistics(stats, target_layer)
+        else:
+            shifted_ratio_statistics(stats, source_layer, target_layer)
     finally:
         source.close()
         target.close()
     model = load_model(checkpoint)
+    if to_multi_gait:
+        fold_constant_inputs(model, ratio_entries, source_ratios)
     model.num_timesteps = 0
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)

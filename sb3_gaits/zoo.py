@@ -221,11 +221,23 @@ def with_defaults(argv: Sequence[str], defaults: Sequence[tuple[tuple[str, ...],
     return argv
 
 
-def gait_env_id(gait: str) -> str:
-    """The per-gait env id of a preset name (``walk`` -> ``CassieWalk-v0``)."""
-    from sb3_gaits.rewards import make_gait
+#: ``--gait`` value of the multi-gait env.
+MULTI_GAIT = "multi"
 
-    return f"Cassie{make_gait(gait).name.capitalize()}-v0"
+
+def gait_env_id(gait: str) -> str:
+    """The env id of a ``--gait`` value: a preset's own (``walk`` -> ``CassieWalk-v0``), or
+    ``CassieMultiGait-v0`` for ``multi``."""
+    from sb3_gaits.rewards import GAITS
+
+    if gait == MULTI_GAIT:
+        return "CassieMultiGait-v0"
+    if gait not in GAITS:
+        raise ValueError(
+            f"unknown gait {gait!r}; valid gaits are {', '.join(sorted(GAITS))}, or "
+            f"{MULTI_GAIT} for the multi-gait env"
+        )
+    return f"Cassie{gait.capitalize()}-v0"
 
 
 def expand_gait_option(argv: Sequence[str]) -> list[str]:

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
@@ -503,9 +504,76 @@ def test_warm_start_refuses_what_it_cannot_move(trained, tmp_path, capsys):
     shutil.copy(source, lone)
     assert cli_main(["warm-start", str(lone), str(tmp_path), "--gait", "hop"]) == 2
     assert "rl_model_vecnormalize_256_steps.pkl does not exist" in capsys.readouterr().err
-    with pytest.raises(ValueError, match="single-gait"):
-        warm_start(source, "CassieMultiGait-v0", tmp_path / "multi")
-    assert not (tmp_path / "multi").exists()
+    multi = tmp_path / "multi"
+    warm_start(source, "CassieMultiGait-v0", multi)
+    with pytest.raises(ValueError, match="a multi-gait checkpoint goes on training with -i"):
+        warm_start(
+            multi / "rl_model_0_steps.zip", "CassieHop-v0", tmp_path / "back", "CassieMultiGait-v0"
+        )
+    assert not (tmp_path / "back").exists()
+
+
+def test_warm_start_to_multi_gait_acts_as_the_walk_did(trained, tmp_path):
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from sb3_gaits.envs.multi_gait import MultiGaitWrapper
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    _, run = trained
+    env = gym.make("CassieWalk-v0", dynamics_randomization=False)
+    layout = env.get_wrapper_attr("observation_layout")
+    ratios = layout["ratios"]
+    holder = DummyVecEnv([lambda: gym.make("CassieWalk-v0")])
+    # A long walk run's statistics: the ratio means a hair off the constants, the variances
+    # ~1e-8, so the walk's ratios reach the policy as about +-1 (the shipped walk: +-0.9).
+    source = tmp_path / "walk" / "rl_model_256_steps.zip"
+    source.parent.mkdir()
+    shutil.copy(run / "rl_model_256_steps.zip", source)
+    walk_stats = VecNormalize.load(str(run / "rl_model_vecnormalize_256_steps.pkl"), holder)
+    walk_stats.obs_rms.mean[ratios] = [0.4002, 0.5997, 0.4002, 0.5997]
+    walk_stats.obs_rms.var[ratios] = 5e-8
+    walk_stats.save(str(tmp_path / "walk" / "rl_model_vecnormalize_256_steps.pkl"))
+    dest = tmp_path / "multi"
+    assert (
+        cli_main(
+            ["warm-start", str(source), str(dest), "--gait", "multi", "--from-env", "CassieWalk-v0"]
+        )
+        == 0
+    )
+    walk_model = MirrorRecurrentPPO.load(source)
+    multi_model = MirrorRecurrentPPO.load(dest / "rl_model_0_steps.zip")
+    multi_stats = VecNormalize.load(str(dest / "rl_model_vecnormalize_0_steps.pkl"), holder)
+    assert np.abs(walk_stats.normalize_obs(env.reset(seed=0)[0])[ratios]).min() > 0.5
+    # The ratio statistics follow the multi-gait draws, not the walk's constants.
+    sampler = MultiGaitWrapper(env.unwrapped)
+    draws = np.stack(
+        [sampler.sample_gait(np.random.default_rng(k)).ratios.ravel() for k in range(2000)]
+    )
+    np.testing.assert_allclose(multi_stats.obs_rms.mean[ratios], draws.mean(0), atol=0.01)
+    np.testing.assert_allclose(multi_stats.obs_rms.var[ratios], draws.var(0), rtol=0.1)
+    # On the walk gait, step by step from the same states, the same actions.
+    obs, _ = env.reset(seed=4)
+    walk_state = multi_state = None
+    start = np.ones(1, dtype=bool)
+    for _ in range(20):
+        raw = obs[None]
+        walk_action, walk_state = walk_model.predict(
+            walk_stats.normalize_obs(raw), walk_state, start, deterministic=True
+        )
+        multi_action, multi_state = multi_model.predict(
+            multi_stats.normalize_obs(raw), multi_state, start, deterministic=True
+        )
+        np.testing.assert_allclose(multi_action, walk_action, atol=1e-5)
+        obs, _, terminated, truncated, _ = env.step(walk_action[0])
+        start = np.zeros(1, dtype=bool)
+        assert not (terminated or truncated)  # half a second of the barely trained policy
+    # Only the ratio inputs changed, and those are zero.
+    for name in ("lstm_actor.weight_ih_l0", "lstm_critic.weight_ih_l0"):
+        weight = multi_model.policy.state_dict()[name]
+        assert weight[:, ratios].abs().max() == 0.0
+        assert weight[:, ratios.stop :].equal(
+            walk_model.policy.state_dict()[name][:, ratios.stop :]
+        )
 
 
 def test_rescale_targets_keeps_the_commanded_targets(trained, tmp_path):

@@ -274,22 +274,22 @@ def test_clock_advances_with_simulated_time():
     layout = env.get_wrapper_attr("observation_layout")
     np.testing.assert_allclose(obs[layout["clock"]], [0.0, 0.0], atol=1e-6)  # sin(0), sin(pi)
     np.testing.assert_allclose(obs[layout["ratios"]], [0.4, 0.6, 0.4, 0.6], atol=1e-6)
-    for _ in range(8):  # 8 steps of 25 ms = 0.2 s = a quarter of the 0.8 s cycle
+    for _ in range(6):  # 6 steps of 25 ms = 0.15 s = a quarter of the 0.6 s cycle
         obs, *_ = env.step(np.zeros(30))
     np.testing.assert_allclose(obs[layout["clock"]], [1.0, -1.0], atol=1e-5)
 
 
 def test_period_sets_the_cadence_and_keeps_the_phases():
     env = gym.make(
-        "CassieWalk-v0", period=0.6, random_start_phase=False, dynamics_randomization=False
+        "CassieWalk-v0", period=0.8, random_start_phase=False, dynamics_randomization=False
     )
     obs, _ = env.reset(seed=0)
     layout = env.get_wrapper_attr("observation_layout")
     gait = env.get_wrapper_attr("gait")
-    assert gait.period == 0.6
+    assert gait.period == 0.8 != GAITS["walk"].period
     assert gait.phases == GAITS["walk"].phases
     np.testing.assert_allclose(obs[layout["ratios"]], [0.4, 0.6, 0.4, 0.6], atol=1e-6)
-    for _ in range(6):  # 6 steps of 25 ms = 0.15 s = a quarter of the 0.6 s cycle
+    for _ in range(8):  # 8 steps of 25 ms = 0.2 s = a quarter of the 0.8 s cycle
         obs, *_ = env.step(np.zeros(30))
     np.testing.assert_allclose(obs[layout["clock"]], [1.0, -1.0], atol=1e-5)
 

@@ -126,13 +126,14 @@ class PhysicsPreset:
             opt.tolerance = self.tolerance
 
 
-#: Named physics rates for ``physics_dt=``. ``2kHz`` is the paper's; ``500Hz`` is a quarter
-#: of its cost per policy step, checked against 1 kHz for stability and contact forces
-#: (BENCHMARKS.md, "Physics presets").
+#: Named physics rates for ``physics_dt=``. ``2kHz`` is the paper's. ``400Hz`` (2.5 ms,
+#: ``implicitfast``) costs about half of ``1kHz`` per policy step and keeps the 40 Hz policy
+#: step a whole number of physics steps (10; a 2 ms step would need 12.5); the shipped agents
+#: meet their bars at it unchanged (BENCHMARKS.md, "Physics presets").
 PHYSICS_PRESETS = {
     "2kHz": PhysicsPreset(0.0005),
     "1kHz": PhysicsPreset(0.001),
-    "500Hz": PhysicsPreset(0.002, "implicitfast"),
+    "400Hz": PhysicsPreset(0.0025, "implicitfast"),
 }
 
 
@@ -238,7 +239,7 @@ class CassieEnv(gym.Env):
     | ``zero_command_prob`` | 0.1 | share of episodes commanded to stand still |
     | ``moving_start_prob`` | 0.0 | share of episodes that start with the pelvis moving (below) |
     | ``reset_noise_scale`` | 0.02 | uniform noise on motor joints (rad) and velocities |
-    | ``physics_dt`` | 0.0005 | timestep (s), a preset name (``"2kHz"``, ``"1kHz"``, ``"500Hz"``) |
+    | ``physics_dt`` | 0.0005 | timestep (s), a preset name (``"2kHz"``, ``"1kHz"``, ``"400Hz"``) |
     | ``policy_rate`` | 40.0 | policy steps per second; ``frame_skip = 1 / (rate * dt)`` |
     | ``min_pelvis_height`` | 0.55 | fall height above the floor, m |
     | ``max_tilt`` | 0.35 | fall tilt of the pelvis from upright, rad (20 deg) |
@@ -258,8 +259,9 @@ class CassieEnv(gym.Env):
 
     A 1 kHz physics step (``physics_dt="1kHz"``) halves the cost of a policy step; PD then
     runs at 1 kHz, which the model stays stable at, but contacts and the PD loop are coarser
-    than the paper's 2 kHz. ``"500Hz"`` (2 ms, MuJoCo's ``implicitfast`` integrator, which
-    treats the servos' damping implicitly) quarters it; see :data:`PHYSICS_PRESETS`.
+    than the paper's 2 kHz. ``"400Hz"`` (2.5 ms, MuJoCo's ``implicitfast`` integrator, which
+    treats the servos' damping implicitly) is a fifth of the paper's physics per policy step;
+    see :data:`PHYSICS_PRESETS`.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 40}
@@ -443,6 +445,15 @@ class CassieEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), info
+
+    def set_command(self, command: Sequence[float]) -> None:
+        """Command (vx, vy) in m/s from the next step on (a gait layer that draws commands
+        per gait, or a user steering the robot; the next reset draws again unless
+        ``command=`` fixed it)."""
+        command = np.asarray(command, dtype=np.float64)
+        if command.shape != (2,) or not np.all(np.isfinite(command)):
+            raise ValueError(f"command must be a finite (vx, vy) pair, got {command!r}")
+        self.command = command.copy()
 
     def _sample_command(self, rng: np.random.Generator) -> NDArray[np.float64]:
         if self.fixed_command is not None:

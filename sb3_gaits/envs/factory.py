@@ -8,7 +8,7 @@ from typing import Any
 
 from sb3_gaits.envs.cassie import CassieEnv
 from sb3_gaits.envs.gait_wrapper import PeriodicGaitWrapper
-from sb3_gaits.envs.multi_gait import MultiGaitWrapper
+from sb3_gaits.envs.multi_gait import MultiGaitWrapper, multi_gait_spec
 from sb3_gaits.rewards import GaitSpec, RewardWeights, make_gait
 from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
 
@@ -53,6 +53,7 @@ def make_cassie_gait_env(
 
 
 def make_cassie_multi_gait_env(
+    gait: str | GaitSpec | None = None,
     weights: RewardWeights | Mapping[str, float] | None = None,
     multi_gait_kwargs: dict[str, Any] | None = None,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
@@ -61,6 +62,9 @@ def make_cassie_multi_gait_env(
 ) -> MultiGaitWrapper:
     """:class:`CassieEnv` under :class:`MultiGaitWrapper` (``CassieMultiGait-v0``).
 
+    :param gait: None draws gaits per episode and switches them mid-episode (training); a
+        name of ``MULTI_GAIT_NAMES`` (stand, walk, run, hop, gallop) or a two-phase
+        :class:`GaitSpec` commands that gait alone.
     :param weights: reward group weights (:class:`RewardWeights` or a mapping of some of
         its fields).
     :param multi_gait_kwargs: :class:`MultiGaitWrapper` arguments (sampling ranges, ...).
@@ -71,9 +75,12 @@ def make_cassie_multi_gait_env(
     """
     # The transition penalties measure the distance between the feet.
     cassie_kwargs.setdefault("measure_foot_position", True)
+    if gait is not None:
+        multi_gait_spec(gait)  # a gait this env cannot take fails before the model loads
     return MultiGaitWrapper(
         CassieEnv(**cassie_kwargs),
         weights,
+        gait,
         foot_force_scale=foot_force_scale,
         speed_error_scale=speed_error_scale,
         **(multi_gait_kwargs or {}),

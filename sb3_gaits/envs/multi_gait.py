@@ -1,5 +1,5 @@
-"""The multi-gait layer: a new two-beat gait every episode (and sometimes mid-episode), with
-the Appendix's transition penalties and R_multi."""
+"""The multi-gait layer: a new two-beat gait every episode (and sometimes mid-episode), or
+one commanded gait, with the Appendix's transition penalties and R_multi."""
 
 from __future__ import annotations
 
@@ -13,15 +13,69 @@ from sb3_gaits.envs.gait_wrapper import PeriodicGaitWrapper
 from sb3_gaits.rewards import (
     MEASUREMENT_NAMES,
     TRANSITION_NAMES,
+    GaitSpec,
     RewardWeights,
     component_weights,
+    make_gait,
     q_hop_symmetry,
     q_standing_cost,
     two_beat_gait,
 )
-from sb3_gaits.rewards import omega as locomotion_weight
 from sb3_gaits.rewards.gait import DEFAULT_KAPPA
 from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
+
+#: The gaits ``CassieMultiGait-v0`` takes by name: the two-beat presets, and standing as a
+#: two-beat gait in the standing region (the single-gait ``stand`` preset has one phase per
+#: foot, which this env's observation cannot carry).
+MULTI_GAIT_NAMES = ("stand", "walk", "run", "hop", "gallop")
+STAND = two_beat_gait(0.05, 0.0, 0.0, period=0.8, name="stand")
+#: A swing ratio below this is the standing region (omega < 0.5: the robot is told to stand).
+STANDING_SWING = 0.1
+#: Commanded forward speed (m/s) of each family while gaits are sampled: wide enough to hold
+#: each gait's bar speeds (walk 0.5-1.5, run 1.5-2.0, hop 0-0.5, gallop 0.5-1.0).
+FAMILY_FORWARD_SPEEDS = {
+    "stand": (0.0, 0.0),
+    "walk": (0.0, 2.0),
+    "run": (1.0, 2.25),
+    "hop": (0.0, 1.0),
+    "gallop": (0.0, 1.5),
+}
+
+
+def gait_family(gait: GaitSpec, tolerance: float = 0.05) -> str:
+    """Which of :data:`MULTI_GAIT_NAMES` a two-phase gait belongs to: standing below
+    :data:`STANDING_SWING`, else by the feet's offset (0: hop, 0.5: walk with swing < 0.5, run
+    with swing >= 0.5, in between: gallop), within ``tolerance`` of a cycle."""
+    if gait.swing_ratio < STANDING_SWING:
+        return "stand"
+    offset = gait.phase_offset % 1.0
+    distance_to_hop = min(offset, 1.0 - offset)
+    if distance_to_hop <= tolerance:
+        return "hop"
+    if abs(offset - 0.5) <= tolerance:
+        return "walk" if gait.swing_ratio < 0.5 else "run"
+    return "gallop"
+
+
+def multi_gait_spec(gait: str | GaitSpec) -> GaitSpec:
+    """The two-phase :class:`GaitSpec` of a name in :data:`MULTI_GAIT_NAMES` (``stand`` is
+    :data:`STAND`), or ``gait`` itself if it is a two-phase spec; ``ValueError`` otherwise."""
+    if isinstance(gait, str):
+        if gait not in MULTI_GAIT_NAMES:
+            raise ValueError(
+                f"CassieMultiGait-v0 does not take gait {gait!r}: choose one of "
+                f"{', '.join(MULTI_GAIT_NAMES)} (or a two-phase GaitSpec; skip has four phases "
+                "per foot: use CassieGait-v0 / CassieSkip-v0)"
+            )
+        return STAND if gait == "stand" else make_gait(gait)
+    if isinstance(gait, GaitSpec):
+        if gait.ratios.shape[1] != 2:
+            raise ValueError(
+                f"CassieMultiGait-v0 takes two-phase gaits (swing, then stance); {gait.name!r} "
+                f"has {gait.ratios.shape[1]} phases per foot"
+            )
+        return gait
+    raise ValueError(f"gait must be a gait name or a GaitSpec, got {type(gait).__name__}")
 
 
 def foot_symmetry_error(foot_position: NDArray) -> float:
@@ -34,26 +88,40 @@ def foot_symmetry_error(foot_position: NDArray) -> float:
 
 
 class MultiGaitWrapper(PeriodicGaitWrapper):
-    """Samples two-beat gait parameters per episode and rewards E[R_multi] (paper Appendix).
+    """Two-beat gaits on one policy, and E[R_multi] (paper Appendix).
 
-    Swing ratio: with probability ``stand_prob`` from ``stand_swing_range`` (the standing
-    region, where omega ~ 0 and the commanded speed is zero), else from ``swing_range``.
-    Offsets: theta_left = 0 and theta_right from {0 (hop), 0.5 (walk/run)} or uniformly between
-    (galloping), a third each. With probability ``switch_prob`` per step a new gait is drawn
-    mid-episode, so that transitions are trained. The policy sees the sampled parameters
-    through the ratio and clock inputs.
+    ## Gaits
+
+    With ``gait=None`` (training) a gait is drawn at every reset, and with probability
+    ``switch_prob`` per step a new one mid-episode, so that transitions are trained:
+
+    | parameter | distribution |
+    | --- | --- |
+    | swing ratio | U(``stand_swing_range``) with ``stand_prob``, else U(``swing_range``) |
+    | offsets | theta_left 0; theta_right 0, 0.5 or U(0, 0.5), a third each |
+    | period | U(``period_range``) s |
+    | command | vx ~ U(:data:`FAMILY_FORWARD_SPEEDS` of :func:`gait_family`), vy as the inner env |
+
+    The command is zero when standing and with the inner env's ``zero_command_prob``; an inner
+    env built with a fixed ``command=`` keeps it.
+
+    Every preset of :data:`MULTI_GAIT_NAMES` lies inside these ranges. With ``gait=`` (a name
+    of :data:`MULTI_GAIT_NAMES` or a two-phase :class:`GaitSpec`) that gait is kept: no draws,
+    no switches, the inner env's commands. :meth:`set_gait` switches the gait at any step; the
+    cycle time phi carries on, so the clock only moves by the change of offsets.
 
     ``info`` carries ``reward_standing_cost`` and ``reward_hop_symmetry`` besides the
-    single-gait components.
+    single-gait components, and ``gait_family``.
 
     :param env: the biped env (measuring ``foot_position`` besides the single-gait keys).
     :param weights: reward group weights and bias (:class:`RewardWeights`, or a mapping
         of some of its fields, e.g. ``{"cmd": 0.5}``, the rest staying at their defaults).
+    :param gait: the one gait to command (see above); None draws gaits.
     :param swing_range: swing ratios of locomotion.
     :param stand_swing_range: swing ratios of the standing region.
     :param stand_prob: share of gaits drawn from the standing region.
     :param switch_prob: per-step probability of drawing a new gait mid-episode.
-    :param period: cycle period, s.
+    :param period_range: cycle periods drawn, s (the presets use 0.6 s, standing 0.8 s).
     :param kappa: Von Mises concentration.
     :param random_start_phase: start each episode at a random cycle time.
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
@@ -65,55 +133,94 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         self,
         env: gym.Env,
         weights: RewardWeights | Mapping[str, float] | None = None,
+        gait: str | GaitSpec | None = None,
         swing_range: tuple[float, float] = (0.35, 0.7),
         stand_swing_range: tuple[float, float] = (0.02, 0.08),
         stand_prob: float = 0.15,
         switch_prob: float = 1.0 / 200.0,
-        period: float = 0.8,
+        period_range: tuple[float, float] = (0.6, 0.8),
         kappa: float = DEFAULT_KAPPA,
         random_start_phase: bool = True,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
         speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
     ):
+        for name, (low, high), lowest, highest in (
+            ("swing_range", swing_range, STANDING_SWING, 1.0),
+            ("stand_swing_range", stand_swing_range, 0.0, STANDING_SWING),
+            ("period_range", period_range, 0.0, float("inf")),
+        ):
+            if not lowest < low <= high < highest:
+                raise ValueError(
+                    f"{name} must be (low, high) with {lowest:g} < low <= high < {highest:g}, "
+                    f"got {(low, high)}"
+                )
+        self.fixed_gait = None if gait is None else multi_gait_spec(gait)
         self.swing_range = swing_range
         self.stand_swing_range = stand_swing_range
         self.stand_prob = float(stand_prob)
         self.switch_prob = float(switch_prob)
-        self.period = float(period)
+        self.period_range = period_range
         self.kappa = float(kappa)
         super().__init__(
             env,
-            two_beat_gait(0.4, 0.0, 0.5, kappa=kappa, period=period),
+            self.fixed_gait or two_beat_gait(0.4, 0.0, 0.5, kappa=kappa, period=period_range[0]),
             weights,
             random_start_phase,
             foot_force_scale=foot_force_scale,
             speed_error_scale=speed_error_scale,
         )
 
-    def sample_gait(self, rng: np.random.Generator):
+    def set_gait(self, gait: str | GaitSpec) -> None:
+        """Command ``gait`` (a name of :data:`MULTI_GAIT_NAMES` or a two-phase spec) from the
+        next step on; the cycle time carries on."""
+        super().set_gait(multi_gait_spec(gait))
+        if self.family == "stand":
+            self.env.unwrapped.set_command((0.0, 0.0))
+
+    def _use_gait(self, gait: GaitSpec) -> None:
+        super()._use_gait(gait)
+        self.family = gait_family(gait)
+
+    def sample_gait(self, rng: np.random.Generator) -> GaitSpec:
+        """One draw of the training distribution (see the class docstring)."""
         standing = rng.random() < self.stand_prob
         swing = rng.uniform(*(self.stand_swing_range if standing else self.swing_range))
         kind = rng.integers(3)
         theta_right = (0.0, 0.5, rng.uniform(0.0, 0.5))[kind]
+        period = rng.uniform(*self.period_range)
         return two_beat_gait(
-            swing, 0.0, float(theta_right), kappa=self.kappa, period=self.period, name="sampled"
+            swing, 0.0, float(theta_right), kappa=self.kappa, period=period, name="sampled"
         )
 
+    def sample_command(self, rng: np.random.Generator, gait: GaitSpec) -> NDArray[np.float64]:
+        """A command for ``gait`` from its family's range (see the class docstring)."""
+        inner = self.env.unwrapped
+        family = gait_family(gait)
+        if family == "stand" or rng.random() < inner.zero_command_prob:
+            return np.zeros(2)
+        vx = rng.uniform(*FAMILY_FORWARD_SPEEDS[family])
+        return np.array([vx, rng.uniform(*inner.command_range[1])])
+
+    def _draw(self) -> None:
+        gait = self.sample_gait(self.np_random)
+        super().set_gait(gait)
+        inner = self.env.unwrapped
+        if inner.fixed_command is None:
+            inner.set_command(self.sample_command(self.np_random, gait))
+
     def _on_reset(self, info: dict) -> None:
-        self.set_gait(self.sample_gait(self.np_random))
-        self._sync_command()
+        if self.fixed_gait is None:
+            self._draw()
+        elif self.family == "stand":
+            self.env.unwrapped.set_command((0.0, 0.0))
         info["gait_swing_ratio"] = self.gait.swing_ratio
         info["gait_offsets"] = self.gait.offsets
+        info["gait_family"] = self.family
 
     def _after_step(self, info: dict) -> None:
-        if self.np_random.random() < self.switch_prob:
-            self.set_gait(self.sample_gait(self.np_random))
-            self._sync_command()
-
-    def _sync_command(self) -> None:
-        # In the standing region the robot is commanded to stay put.
-        if locomotion_weight(self.gait.swing_ratio) < 0.5:
-            self.env.unwrapped.command = np.zeros(2)
+        info["gait_family"] = self.family  # the gait this step was taken under
+        if self.fixed_gait is None and self.np_random.random() < self.switch_prob:
+            self._draw()
 
     term_names = MEASUREMENT_NAMES + TRANSITION_NAMES
 

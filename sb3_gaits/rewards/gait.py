@@ -315,7 +315,8 @@ def _presets() -> dict[str, GaitSpec]:
         # One stance phase over the whole cycle: both feet planted, no swing at all.
         "stand": symmetric_gait([Phase.stance(0.0, 1.0)], 0.0, 0.0, period=0.8, name="stand"),
         # Swing 0.4 < 0.5 with the feet half a cycle apart: double support twice a cycle.
-        "walk": two_beat_gait(0.4, 0.0, 0.5, period=0.8, name="walk"),
+        # 0.6 s, the cadence the shipped walk agent was trained at (0.8 s in versions <= 0.1).
+        "walk": two_beat_gait(0.4, 0.0, 0.5, period=0.6, name="walk"),
         # Swing 0.6 > 0.5, half a cycle apart: a flight phase of 0.1 cycle twice a cycle.
         "run": two_beat_gait(0.6, 0.0, 0.5, period=0.6, name="run"),
         # Equal offsets: both feet swing together, one flight phase per cycle.

@@ -1,0 +1,180 @@
+"""CassieMultiGait-v0: drawn gaits for training, one commanded gait, switches at run time."""
+
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from sb3_gaits.bar import get_bar
+from sb3_gaits.envs.multi_gait import (
+    FAMILY_FORWARD_SPEEDS,
+    MULTI_GAIT_NAMES,
+    MultiGaitWrapper,
+    gait_family,
+    multi_gait_spec,
+)
+from sb3_gaits.rewards import GAITS, two_beat_gait
+
+needs_model = pytest.mark.skipif(
+    not os.environ.get("MENAGERIE_ROOT"), reason="no offline Cassie model (MENAGERIE_ROOT)"
+)
+
+
+@pytest.mark.parametrize("name", MULTI_GAIT_NAMES)
+def test_every_preset_is_its_own_family(name):
+    assert gait_family(multi_gait_spec(name)) == name
+
+
+@pytest.mark.parametrize(
+    ("swing", "theta_right", "family"),
+    [
+        (0.05, 0.5, "stand"),
+        (0.4, 0.02, "hop"),
+        (0.45, 0.5, "walk"),
+        (0.55, 0.48, "run"),
+        (0.5, 0.3, "gallop"),
+        (0.5, 0.97, "hop"),
+    ],
+)
+def test_gait_family_of_drawn_gaits(swing, theta_right, family):
+    assert gait_family(two_beat_gait(swing, 0.0, theta_right)) == family
+
+
+def test_multi_gait_spec_refuses_what_the_env_cannot_observe():
+    with pytest.raises(ValueError, match="choose one of stand, walk, run, hop, gallop"):
+        multi_gait_spec("skip")
+    with pytest.raises(ValueError, match="has 4 phases per foot"):
+        multi_gait_spec(GAITS["skip"])
+    with pytest.raises(ValueError, match="gait name or a GaitSpec"):
+        multi_gait_spec(3)
+
+
+@needs_model
+def test_the_drawn_ranges_hold_every_preset_and_its_bar_speeds():
+    env = gym.make("CassieMultiGait-v0")
+    wrapper = env.get_wrapper_attr("sample_gait").__self__
+    assert isinstance(wrapper, MultiGaitWrapper)
+    families = {gait_family(wrapper.sample_gait(np.random.default_rng(k))) for k in range(300)}
+    assert families == set(MULTI_GAIT_NAMES)
+    for name in MULTI_GAIT_NAMES:
+        spec = multi_gait_spec(name)
+        swing_range = wrapper.stand_swing_range if name == "stand" else wrapper.swing_range
+        assert swing_range[0] <= spec.swing_ratio <= swing_range[1], name
+        assert wrapper.period_range[0] <= spec.period <= wrapper.period_range[1], name
+        low, high = FAMILY_FORWARD_SPEEDS[name]
+        bar_speeds = get_bar(name).speeds if name in ("walk", "hop") else ()
+        assert all(low <= v <= high for v in bar_speeds), name
+    assert FAMILY_FORWARD_SPEEDS["run"][0] <= 1.5 and FAMILY_FORWARD_SPEEDS["run"][1] >= 2.0
+    assert FAMILY_FORWARD_SPEEDS["gallop"][1] >= 1.0
+
+
+@needs_model
+def test_drawn_commands_follow_the_family():
+    env = gym.make("CassieMultiGait-v0")
+    layout = env.get_wrapper_attr("observation_layout")
+    seen = {}
+    for seed in range(60):
+        obs, info = env.reset(seed=seed)
+        vx = float(obs[layout["command"]][0])
+        low, high = FAMILY_FORWARD_SPEEDS[info["gait_family"]]
+        assert vx == 0.0 or low <= vx <= high, (info["gait_family"], vx)
+        seen.setdefault(info["gait_family"], []).append(vx)
+    assert all(v == 0.0 for v in seen["stand"])
+    assert max(seen["run"]) >= 1.0
+
+
+@needs_model
+@pytest.mark.parametrize("name", MULTI_GAIT_NAMES)
+def test_a_fixed_gait_is_kept_through_every_step(name):
+    env = gym.make(
+        "CassieMultiGait-v0",
+        gait=name,
+        multi_gait_kwargs={"switch_prob": 1.0},  # would switch every step if it drew gaits
+        command=(0.5, 0.0) if name != "stand" else None,
+        dynamics_randomization=False,
+    )
+    layout = env.get_wrapper_attr("observation_layout")
+    spec = multi_gait_spec(name)
+    for seed in (0, 1):
+        obs, info = env.reset(seed=seed)
+        assert info["gait_family"] == name
+        for _ in range(5):
+            np.testing.assert_allclose(obs[layout["ratios"]], spec.ratios.ravel(), atol=1e-6)
+            obs, _, terminated, _, info = env.step(np.zeros(30))
+            assert info["gait_family"] == name and not terminated
+        if name == "stand":
+            np.testing.assert_allclose(obs[layout["command"]], 0.0)
+
+
+@needs_model
+def test_a_gait_name_the_env_cannot_take_fails_at_make():
+    with pytest.raises(ValueError, match="does not take gait 'skip'"):
+        gym.make("CassieMultiGait-v0", gait="skip")
+
+
+@needs_model
+def test_set_gait_switches_mid_episode_with_a_continuous_clock():
+    env = gym.make("CassieMultiGait-v0", gait="walk", command=(0.5, 0.0))
+    layout = env.get_wrapper_attr("observation_layout")
+    env.reset(seed=3)
+    for _ in range(7):
+        _, _, _, _, info = env.step(np.zeros(30))
+    phi_before = env.get_wrapper_attr("phi")
+    env.get_wrapper_attr("set_gait")("hop")
+    assert env.get_wrapper_attr("phi") == phi_before
+    obs, _, _, _, info = env.step(np.zeros(30))
+    assert info["gait_family"] == "hop" and info["phi"] == phi_before
+    hop = GAITS["hop"]
+    np.testing.assert_allclose(obs[layout["ratios"]], hop.ratios.ravel(), atol=1e-6)
+    phi = env.get_wrapper_attr("phi")
+    assert phi == pytest.approx((phi_before + info["dt"] / hop.period) % 1.0)
+    np.testing.assert_allclose(  # both clocks in phase: hop's offsets
+        obs[layout["clock"]], np.sin(2 * np.pi * (phi + np.array(hop.offsets))), atol=1e-6
+    )
+    env.get_wrapper_attr("set_gait")("stand")
+    obs, _, _, _, info = env.step(np.zeros(30))
+    np.testing.assert_allclose(obs[layout["command"]], 0.0)
+    with pytest.raises(ValueError, match="choose one of"):
+        env.get_wrapper_attr("set_gait")("moonwalk")
+
+
+@needs_model
+def test_training_logs_each_gait_family():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.logger import KVWriter, Logger
+
+    from sb3_gaits.callbacks import GaitMonitorCallback
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    venv = make_vec_env(
+        "CassieMultiGait-v0",
+        n_envs=1,
+        seed=0,
+        env_kwargs={"multi_gait_kwargs": {"switch_prob": 0.05}},
+    )
+    model = MirrorRecurrentPPO(
+        "PDGainLstmPolicy",
+        venv,
+        n_steps=512,
+        trajectories_per_batch=4,
+        policy_kwargs=dict(lstm_hidden_size=16),
+        seed=0,
+    )
+    values = {}
+
+    class Capture(KVWriter):
+        def write(self, key_values, key_excluded, step=0):
+            values.update(key_values)
+
+    model.set_logger(Logger(folder=None, output_formats=[Capture()]))
+    model.learn(512, callback=GaitMonitorCallback())
+    shares = {k.split("/")[1]: v for k, v in values.items() if k.endswith("/share")}
+    assert len(shares) >= 3 and set(shares) <= set(MULTI_GAIT_NAMES)
+    assert sum(shares.values()) == pytest.approx(1.0)
+    for family in shares:
+        assert 0.0 <= values[f"gait/{family}/fall_rate"] <= 1.0
+        if f"gait/{family}/contact_agreement" in values:
+            assert 0.0 <= values[f"gait/{family}/contact_agreement"] <= 1.0
+    assert any(f"gait/{family}/vx_error" in values for family in shares)
+    venv.close()
