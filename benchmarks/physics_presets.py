@@ -1,4 +1,7 @@
-"""The physics presets against each other: cost, stability and contact forces.
+"""Physics rates against each other: cost, stability and contact forces.
+
+The named presets (``PHYSICS_PRESETS``) and coarser candidates (:data:`CANDIDATES`, chosen
+with ``--presets``).
 
 Run: ``MENAGERIE_ROOT=../shared/menagerie python benchmarks/physics_presets.py``
 
@@ -28,10 +31,17 @@ import numpy as np
 
 import sb3_gaits  # noqa: F401  (registers the envs)
 from sb3_gaits.bar import get_bar
-from sb3_gaits.envs.cassie import PHYSICS_PRESETS, CassieEnv
+from sb3_gaits.envs.cassie import PHYSICS_PRESETS, CassieEnv, PhysicsPreset
 from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, replay_env_kwargs
 from sb3_gaits.zoo import TRAINED_AGENTS, load_model
 
+#: The named presets and the coarser candidates measured against them.
+CANDIDATES = {
+    **PHYSICS_PRESETS,
+    "500Hz-if": PhysicsPreset(0.002, "implicitfast"),  # 12.5 steps per 25 ms: rounds to 12
+    "400Hz-if": PhysicsPreset(0.0025, "implicitfast"),
+    "400Hz-implicit": PhysicsPreset(0.0025, "implicit"),
+}
 CONTACT_N = 20.0
 POLICY_DT = 0.025
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -39,7 +49,7 @@ STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 def random_action_stability(preset: str, episodes: int) -> tuple[float, int, int]:
     """(mean env step time in us, steps, steps with physics_error)."""
-    env = CassieEnv(physics_dt=preset)
+    env = CassieEnv(physics_dt=CANDIDATES[preset])
     rng = np.random.default_rng(0)
     steps = errors = 0
     elapsed = 0.0
@@ -68,7 +78,7 @@ def agent_stability(gait: str, preset: str, episodes: int) -> tuple[int, int, in
     for episode in range(episodes):
         kwargs = dict(
             replay_env_kwargs(agent, env_id),
-            physics_dt=preset,
+            physics_dt=CANDIDATES[preset],
             command=(float(speeds[episode % len(speeds)]), 0.0),
             max_episode_steps=400,
         )
@@ -133,7 +143,7 @@ def record_walk_steps(episodes: int) -> list[tuple[np.ndarray, np.ndarray]]:
 def replay_forces(preset: str, recorded) -> list[np.ndarray]:
     """Vertical foot force after every physics step of each replayed policy step: a list of
     (n_substeps, 2) arrays."""
-    env = CassieEnv(physics_dt=preset, dynamics_randomization=False)
+    env = CassieEnv(physics_dt=CANDIDATES[preset], dynamics_randomization=False)
     env.reset(seed=0)
     m, d = env.model, env.data
     n_sub = round(POLICY_DT / m.opt.timestep)
@@ -165,22 +175,30 @@ def force_summary(reference, forces) -> tuple[float, float, int, int]:
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--random-episodes", type=int, default=200)
-    parser.add_argument("--agent-episodes", type=int, default=50)
-    parser.add_argument("--force-episodes", type=int, default=3)
-    parser.add_argument("--presets", nargs="+", default=list(PHYSICS_PRESETS))
-    args = parser.parse_args()
-    print(
-        f"mujoco {mujoco.__version__}; presets: "
-        + ", ".join(
-            f"{n} = {p.timestep * 1e3:g} ms {p.integrator}" for n, p in PHYSICS_PRESETS.items()
-        )
+    parser.add_argument("--agent-episodes", type=int, default=50, help="0 skips part 2")
+    parser.add_argument("--force-episodes", type=int, default=3, help="0 skips part 3")
+    parser.add_argument(
+        "--presets", nargs="+", default=["2kHz", "1kHz", "520Hz"], choices=list(CANDIDATES)
     )
+    args = parser.parse_args()
+    described = (
+        f"{n} = {CANDIDATES[n].timestep * 1e3:g} ms {CANDIDATES[n].integrator}"
+        for n in args.presets
+    )
+    print(f"mujoco {mujoco.__version__}; " + ", ".join(described))
 
     print(f"\n1. random actions, {args.random_episodes} episodes each, randomization on")
     for preset in args.presets:
         us, steps, errors = random_action_stability(preset, args.random_episodes)
         print(f"  {preset:6s} env step {us:7.1f} us   {steps:6d} steps   physics_error {errors}")
 
+    if args.agent_episodes > 0:
+        agent_part(args)
+    if args.force_episodes > 0:
+        force_part(args)
+
+
+def agent_part(args) -> None:
     print(f"\n2. shipped agents, {args.agent_episodes} episodes of 400 steps each")
     for gait in ("walk", "hop"):
         for preset in args.presets:
@@ -189,9 +207,11 @@ def main():
                 f"  {gait:5s} {preset:6s} {steps:6d} steps   physics_error {errors}   falls {falls}"
             )
 
+
+def force_part(args) -> None:
     print(f"\n3. contact forces, walk agent states at 1 kHz ({args.force_episodes} episodes)")
     recorded = record_walk_steps(args.force_episodes)
-    reference = replay_forces("1kHz", recorded)
+    reference = replay_forces("1kHz", recorded)  # the rate the recorded states come from
     ref_stance, ref_peak, n_stance, n_peak = force_summary(reference, reference)
     print(f"  {len(recorded)} policy steps; {n_stance} stance foot-steps, {n_peak} touchdowns")
     for preset in args.presets:

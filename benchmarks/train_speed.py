@@ -1,7 +1,9 @@
 """Training speed (issue: training stack): end-to-end samples per second against env-only
 stepping, and the update time of MirrorRecurrentPPO against stock RecurrentPPO.
 
-Run: ``MENAGERIE_ROOT=../shared/menagerie python benchmarks/train_speed.py``
+Run: ``MENAGERIE_ROOT=../shared/menagerie python benchmarks/train_speed.py``; with
+``--compare-physics 1kHz 520Hz 2kHz`` it compares end-to-end training at those physics presets
+instead (``ActorWorkerVecEnv``, the presets in turn, median of ``--repeats``).
 
 - End to end: ``MirrorRecurrentPPO`` (paper architecture, mirror loss on) learning on 2
   ``CassieWalk-v0`` envs in subprocesses, samples per wall-clock second over whole
@@ -37,9 +39,13 @@ from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 ENV_KWARGS = {"min_pelvis_height": -10.0, "max_tilt": 10.0}
 
 
-def make_envs(n_envs: int = 2, vec_env_cls=SubprocVecEnv):
+def make_envs(n_envs: int = 2, vec_env_cls=SubprocVecEnv, physics_dt="2kHz"):
     venv = make_vec_env(
-        "CassieWalk-v0", n_envs=n_envs, seed=0, vec_env_cls=vec_env_cls, env_kwargs=ENV_KWARGS
+        "CassieWalk-v0",
+        n_envs=n_envs,
+        seed=0,
+        vec_env_cls=vec_env_cls,
+        env_kwargs={**ENV_KWARGS, "physics_dt": physics_dt},
     )
     return VecNormalize(venv, norm_reward=False)
 
@@ -57,8 +63,10 @@ def env_only_rate(n_samples: int) -> float:
     return steps * venv.num_envs / elapsed
 
 
-def end_to_end_rate(n_steps: int, iterations: int, vec_env_cls=SubprocVecEnv) -> float:
-    venv = make_envs(vec_env_cls=vec_env_cls)
+def end_to_end_rate(
+    n_steps: int, iterations: int, vec_env_cls=SubprocVecEnv, physics_dt="2kHz"
+) -> float:
+    venv = make_envs(vec_env_cls=vec_env_cls, physics_dt=physics_dt)
     model = MirrorRecurrentPPO("PDGainLstmPolicy", venv, n_steps=n_steps, seed=0)
     model.learn(n_steps * venv.num_envs)  # warm-up iteration (allocations, first compile)
     start = time.perf_counter()
@@ -116,12 +124,38 @@ def update_times(n_steps: int) -> dict[str, float]:
     return times, int(episode_starts)
 
 
+def compare_physics(presets: list[str], n_steps: int, iterations: int, repeats: int) -> None:
+    """End-to-end samples/s with ActorWorkerVecEnv at each physics preset, the presets taken
+    in turn ``repeats`` times (so a slow spell of the machine hits them alike); medians and
+    their ratios to the first preset."""
+    rates: dict[str, list[float]] = {p: [] for p in presets}
+    for _ in range(repeats):
+        for preset in presets:
+            rates[preset].append(end_to_end_rate(n_steps, iterations, ActorWorkerVecEnv, preset))
+    base = float(np.median(rates[presets[0]]))
+    print(f"end to end, ActorWorkerVecEnv, median of {repeats} (ratio to {presets[0]}):")
+    for preset, values in rates.items():
+        median = float(np.median(values))
+        runs = ", ".join(f"{v:.0f}" for v in values)
+        print(f"  {preset:6s} {median:7.1f} samples/s  ({median / base:.2f}x)   runs: {runs}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--n-steps", type=int, default=2500, help="rollout steps per env")
     parser.add_argument("--iterations", type=int, default=2)
     parser.add_argument("--update-only", action="store_true", help="skip the end-to-end part")
+    parser.add_argument(
+        "--compare-physics",
+        nargs="+",
+        metavar="PRESET",
+        help="only compare end-to-end training speed at these physics presets (e.g. 1kHz 520Hz)",
+    )
+    parser.add_argument("--repeats", type=int, default=3, help="runs per preset")
     args = parser.parse_args()
+    if args.compare_physics:
+        compare_physics(args.compare_physics, args.n_steps, args.iterations, args.repeats)
+        return
     print(
         f"torch {th.__version__}, {th.get_num_threads()} threads; 2 envs in subprocesses; "
         f"{args.n_steps * 2} samples per rollout"

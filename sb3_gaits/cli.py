@@ -204,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         action=StoreDict,
         default={},
-        help="env keywords replacing the agent's own, as for train (e.g. physics_dt:\"'400Hz'\")",
+        help="env keywords replacing the agent's own, as for train (e.g. physics_dt:\"'2kHz'\")",
     )
     evaluate.add_argument(
         "--mirror",

@@ -166,7 +166,7 @@ def evaluate_agent(
         The training loss ``train/mirror_loss`` is the same quantity on the stochastic
         training pieces.
     :param env_kwargs: env keywords that replace the agent's own, for example
-        ``{"physics_dt": "400Hz"}`` to run it at another physics rate than it was trained at.
+        ``{"physics_dt": "2kHz"}`` to run it at another physics rate than it was trained at.
     """
     import sb3_gaits  # noqa: F401  (registers the envs)
     from sb3_gaits.zoo import load_model

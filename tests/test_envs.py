@@ -608,3 +608,40 @@ def test_speed_error_scale_sets_the_speed_kernel(env_id):
 def test_bad_speed_error_scale_is_refused(scale):
     with pytest.raises(ValueError, match="speed_error_scale"):
         gym.make("CassieGait-v0", speed_error_scale=scale)
+
+
+@pytest.mark.parametrize(
+    ("physics_dt", "timestep", "integrator", "frame_skip"),
+    [
+        ("2kHz", 0.0005, "EULER", 50),
+        ("1kHz", 0.001, "EULER", 25),
+        ("520Hz", 0.025 / 13, "IMPLICITFAST", 13),
+        (0.00125, 0.00125, "EULER", 20),
+    ],
+)
+def test_physics_presets_set_timestep_integrator_and_a_whole_action(
+    physics_dt, timestep, integrator, frame_skip
+):
+    env = gym.make("CassieWalk-v0", physics_dt=physics_dt, dynamics_randomization=False)
+    cassie = env.unwrapped
+    assert cassie.model.opt.timestep == pytest.approx(timestep)
+    assert cassie.model.opt.integrator == getattr(mujoco.mjtIntegrator, f"mjINT_{integrator}")
+    assert cassie.frame_skip == frame_skip
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(30))
+    assert info["dt"] == pytest.approx(0.025)  # the policy runs at 40 Hz whatever the physics
+    assert not info["physics_error"]
+
+
+def test_a_physics_preset_object_and_a_bad_name():
+    from sb3_gaits.envs.cassie import PhysicsPreset
+
+    preset = PhysicsPreset(0.002, "implicit", iterations=20, tolerance=1e-6)
+    cassie = gym.make("CassieWalk-v0", physics_dt=preset).unwrapped
+    opt = cassie.model.opt
+    assert (opt.timestep, opt.iterations, opt.tolerance) == (0.002, 20, 1e-6)
+    assert opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICIT
+    with pytest.raises(ValueError, match="valid presets are 2kHz, 1kHz, 520Hz"):
+        gym.make("CassieWalk-v0", physics_dt="500Hz")
+    with pytest.raises(ValueError, match="valid integrators are euler, rk4, implicit"):
+        PhysicsPreset(0.002, "implicitfst")

@@ -29,6 +29,11 @@ CassieGait-v0: &paper
   # adds to these rather than replacing them.
   env_kwargs:
     foot_force_scale: 100.0
+    # Not the paper's 2 kHz: 1/520 s with MuJoCo's implicitfast integrator, 13 physics steps
+    # per 40 Hz action, about half the cost of a sample at 1 kHz; the shipped agents (trained
+    # at 1 kHz, which their own config.yml keeps) meet their bars at it unchanged
+    # (BENCHMARKS.md, "Physics presets"). physics_dt:"'2kHz'" is the paper's setting.
+    physics_dt: 520Hz
 
 CassieMultiGait-v0: *paper
 CassieStand-v0: *paper

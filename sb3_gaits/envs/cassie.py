@@ -117,6 +117,15 @@ class PhysicsPreset:
     iterations: int | None = None
     tolerance: float | None = None
 
+    def __post_init__(self):
+        if not (math.isfinite(self.timestep) and self.timestep > 0):
+            raise ValueError(f"timestep must be a positive number of seconds, got {self.timestep}")
+        names = [n[len("mjINT_") :].lower() for n in mujoco.mjtIntegrator.__members__]
+        if self.integrator not in names:
+            raise ValueError(
+                f"unknown integrator {self.integrator!r}; valid integrators are {', '.join(names)}"
+            )
+
     def apply(self, opt: mujoco.MjOption) -> None:
         opt.timestep = self.timestep
         opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{self.integrator.upper()}")
@@ -126,14 +135,17 @@ class PhysicsPreset:
             opt.tolerance = self.tolerance
 
 
-#: Named physics rates for ``physics_dt=``. ``2kHz`` is the paper's. ``400Hz`` (2.5 ms,
-#: ``implicitfast``) costs about half of ``1kHz`` per policy step and keeps the 40 Hz policy
-#: step a whole number of physics steps (10; a 2 ms step would need 12.5); the shipped agents
-#: meet their bars at it unchanged (BENCHMARKS.md, "Physics presets").
+#: Named physics rates for ``physics_dt=``. ``2kHz`` is the paper's; ``1kHz`` is what the
+#: shipped agents were trained at. ``520Hz`` (1/520 s, MuJoCo's ``implicitfast`` integrator,
+#: which treats the PD servos' damping implicitly) is 13 physics steps per 40 Hz action, about
+#: half the cost of ``1kHz``; the shipped agents meet their bars at it unchanged, with no physics
+#: error in 50 episodes each (BENCHMARKS.md, "Physics presets"). Coarser steps are not offered:
+#: at 2.5 ms the hop agent's landings blew up in 3 of 50 episodes, and 2 ms does not divide the
+#: 25 ms action (12.5 steps). ``physics_dt=PhysicsPreset(...)`` tries any other.
 PHYSICS_PRESETS = {
     "2kHz": PhysicsPreset(0.0005),
     "1kHz": PhysicsPreset(0.001),
-    "400Hz": PhysicsPreset(0.0025, "implicitfast"),
+    "520Hz": PhysicsPreset(0.025 / 13, "implicitfast"),
 }
 
 
@@ -239,7 +251,7 @@ class CassieEnv(gym.Env):
     | ``zero_command_prob`` | 0.1 | share of episodes commanded to stand still |
     | ``moving_start_prob`` | 0.0 | share of episodes that start with the pelvis moving (below) |
     | ``reset_noise_scale`` | 0.02 | uniform noise on motor joints (rad) and velocities |
-    | ``physics_dt`` | 0.0005 | timestep (s), a preset name (``"2kHz"``, ``"1kHz"``, ``"400Hz"``) |
+    | ``physics_dt`` | 0.0005 | timestep (s), ``"2kHz"``, ``"1kHz"``, ``"520Hz"`` or a preset |
     | ``policy_rate`` | 40.0 | policy steps per second; ``frame_skip = 1 / (rate * dt)`` |
     | ``min_pelvis_height`` | 0.55 | fall height above the floor, m |
     | ``max_tilt`` | 0.35 | fall tilt of the pelvis from upright, rad (20 deg) |
@@ -259,9 +271,8 @@ class CassieEnv(gym.Env):
 
     A 1 kHz physics step (``physics_dt="1kHz"``) halves the cost of a policy step; PD then
     runs at 1 kHz, which the model stays stable at, but contacts and the PD loop are coarser
-    than the paper's 2 kHz. ``"400Hz"`` (2.5 ms, MuJoCo's ``implicitfast`` integrator, which
-    treats the servos' damping implicitly) is a fifth of the paper's physics per policy step;
-    see :data:`PHYSICS_PRESETS`.
+    than the paper's 2 kHz. A :class:`PhysicsPreset` also sets the integrator and solver (see
+    :data:`PHYSICS_PRESETS` for why no coarser preset is named).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 40}
