@@ -189,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluate.add_argument(
         "--bar",
-        help="check the gait-fidelity bar of this gait (walk, hop); exit status 1 if not met",
+        help="check the gait-fidelity bar of this gait (walk, hop, run, gallop, stand); exit "
+        "status 1 if not met",
     )
     evaluate.add_argument("--episodes", type=int, default=5, help="episodes per speed")
     evaluate.add_argument("--steps", type=int, default=400, help="steps per episode (40 Hz)")

@@ -7,6 +7,7 @@ From per-step records of cycle time, measured foot contact and the commanded sch
 - **duty factor** per foot: the share of steps in contact, against the commanded one;
 - **forward speed**: the mean pelvis vx, next to the mean commanded vx (their difference
   shows whether a robot that misses its speed moves at all, which ``vx_error`` alone does not);
+- **horizontal speed**: the mean of |(vx, vy)| of the pelvis (how still a standing robot is);
 - **left-right phase offset**: when the right foot touches down relative to the left, in
   cycles, against the commanded (theta_left - theta_right) mod 1: each foot's touchdown cycle
   times are averaged on the circle and subtracted;
@@ -114,6 +115,7 @@ def gait_fidelity(
         "vx_error": float(np.mean(np.abs(velocity[:, 0] - command[:, 0]))),
         "vy_error": float(np.mean(np.abs(velocity[:, 1] - command[:, 1]))),
         "forward_speed": float(np.mean(velocity[:, 0])),
+        "horizontal_speed": float(np.mean(np.hypot(velocity[:, 0], velocity[:, 1]))),
         "commanded_forward_speed": float(np.mean(command[:, 0])),
         "contact_agreement_left": float(agreement[0]),
         "contact_agreement_right": float(agreement[1]),

@@ -64,5 +64,61 @@ def test_hop_offset_is_measured_on_the_circle_and_needs_flight():
 
 
 def test_unknown_bar_names_the_choices():
-    with pytest.raises(ValueError, match=r"\['hop', 'walk'\]"):
-        get_bar("gallop")
+    with pytest.raises(ValueError, match=r"\['gallop', 'hop', 'run', 'stand', 'walk'\]"):
+        get_bar("skip")
+
+
+def test_run_needs_flight_in_nine_cycles_of_ten_and_allows_a_larger_speed_error():
+    run = BARS["run"]
+    rows = [
+        row(
+            vx,
+            vx_error=0.18,
+            flight_share=0.9,
+            commanded_duty=0.4,
+            duty_factor_left=0.42,
+            duty_factor_right=0.38,
+        )
+        for vx in (1.5, 2.0)
+    ]
+    assert run.met(rows)
+    assert not run.met([{**r, "flight_share": 0.85} for r in rows])
+    assert not run.met([{**r, "vx_error": 0.21} for r in rows])
+    names = [name for name, _, _ in run.check(rows)]
+    assert "flight in >= 90% of cycles" in names[-1]
+
+
+def test_gallop_offset_and_its_lower_agreement():
+    gallop = BARS["gallop"]
+    rows = [
+        row(
+            vx,
+            phase_offset=0.7,
+            contact_agreement_left=0.86,
+            commanded_duty=0.5,
+            duty_factor_left=0.5,
+            duty_factor_right=0.5,
+        )
+        for vx in (0.5, 1.0)
+    ]
+    assert gallop.met(rows)
+    assert not gallop.met([{**r, "phase_offset": 0.5} for r in rows])
+    assert not gallop.met([{**r, "contact_agreement_left": 0.84} for r in rows])
+
+
+def test_stand_checks_contact_and_stillness_only():
+    stand = BARS["stand"]
+    still = row(
+        0.0,
+        duty_factor_left=0.99,
+        duty_factor_right=0.985,
+        horizontal_speed=0.03,
+        phase_offset=math.nan,
+        contact_agreement_left=0.1,
+        vx_error=0.5,
+    )
+    verdicts = stand.check([still])
+    assert stand.met([still]) and len(verdicts) == 4  # falls, two feet in contact, speed
+    assert not stand.met([{**still, "duty_factor_right": 0.97}])
+    assert not stand.met([{**still, "horizontal_speed": 0.06}])
+    assert not stand.met([{**still, "fall_rate": 0.2}])
