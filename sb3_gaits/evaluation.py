@@ -113,23 +113,42 @@ def replay_env_kwargs(agent: Path, env_id: str) -> dict:
 
 
 def resolve_agent(agent: str | Path, env_id: str | None) -> tuple[Path, str]:
-    """Accept a model ``.zip`` or an rl-zoo run folder; return (zip path, env id)."""
+    """Accept a model ``.zip`` or an rl-zoo run folder; return (zip path, env id).
+
+    A folder gives its final ``Cassie*-v0.zip``, else (a run still training) its
+    ``best_model.zip``, else its newest ``rl_model_<N>_steps.zip``. The env id is ``env_id``,
+    else the zip's name when it is an env id, else the ``args.yml`` of the run beside it.
+    """
+    from sb3_gaits.warm_start import training_env_id
+
     agent = Path(agent)
     if agent.is_dir():
         zips = sorted(agent.glob("Cassie*-v0.zip"))
         if env_id is not None:
             zips = [z for z in zips if z.stem == env_id]
-        if not zips:
-            raise ValueError(f"no Cassie*-v0.zip agent in {agent}")
-        agent = zips[0]
+        checkpoints = sorted(
+            agent.glob("rl_model_*_steps.zip"), key=lambda z: int(z.stem.split("_")[2])
+        )
+        fallbacks = [z for z in (agent / "best_model.zip",) if z.is_file()] + checkpoints[-1:]
+        if not zips and not fallbacks:
+            raise ValueError(
+                f"no agent in {agent}: it holds no Cassie*-v0.zip, best_model.zip or "
+                "rl_model_<N>_steps.zip"
+            )
+        agent = (zips or fallbacks)[0]
     if not agent.is_file():
         raise ValueError(f"agent {agent} does not exist")
     if env_id is None:
-        if agent.stem not in gym.registry:
-            raise ValueError(
-                f"cannot tell the env of {agent.name}: pass --env (one of the sb3_gaits ids)"
-            )
-        env_id = agent.stem
+        if agent.stem in gym.registry:
+            env_id = agent.stem
+        else:
+            try:
+                env_id = training_env_id(agent)
+            except ValueError:
+                raise ValueError(
+                    f"cannot tell the env of {agent.name} (no args.yml beside it): pass --env "
+                    "(one of the sb3_gaits ids)"
+                ) from None
     return agent, env_id
 
 

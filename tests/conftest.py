@@ -39,6 +39,32 @@ def tiny_train_args(env_id: str, n_samples: int, folder, *extra: str) -> list[st
     ]
 
 
+def tiny_sweep_args(out, gaits: list[str], seeds: list[int]) -> list[str]:
+    """``sb3-gaits sweep`` arguments of seconds-long runs of ``gaits`` x ``seeds`` into ``out``,
+    each evaluated with one 30-step episode at 0.5 m/s."""
+    return [
+        "sweep",
+        "--gaits",
+        *gaits,
+        "--seeds",
+        *map(str, seeds),
+        "-o",
+        str(out),
+        "-n",
+        "128",
+        "--speeds",
+        "0.5",
+        "--episodes",
+        "1",
+        "--steps",
+        "30",
+        "--cpus-per-run",
+        "1",
+        "--",
+        *TINY_TRAINING,
+    ]
+
+
 def ray_and_child_processes(root_pid: int) -> set[int]:
     """The pids of every Ray process on this machine and of ``root_pid``'s descendants."""
     import psutil

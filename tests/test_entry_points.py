@@ -106,7 +106,11 @@ def test_train_with_gait_kwargs_and_subprocesses(tmp_path, vec_env):
     assert (run / "CassieGait-v0.zip").is_file()
     # --env-kwargs added to the conf file's env_kwargs instead of replacing them.
     config = dict(yaml.unsafe_load((run / "CassieGait-v0" / "config.yml").read_text()))
-    assert config["env_kwargs"] == {"foot_force_scale": 100.0, "gait": "skip"}
+    assert config["env_kwargs"] == {
+        "foot_force_scale": 100.0,
+        "physics_dt": "520Hz",
+        "gait": "skip",
+    }
     # Evaluation runs the agent in the env it was trained in: the skip gait, not the default.
     from sb3_gaits.evaluation import evaluate_agent
 

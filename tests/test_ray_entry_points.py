@@ -13,7 +13,7 @@ import sys
 import time
 
 import pytest
-from conftest import TINY_TRAINING, ray_and_child_processes
+from conftest import TINY_TRAINING, ray_and_child_processes, tiny_sweep_args
 
 pytest.importorskip("ray")
 psutil = pytest.importorskip("psutil")
@@ -101,31 +101,7 @@ def test_sweep_of_two_tiny_runs_on_a_local_ray(tmp_path):
 
     before = ray_and_child_processes(os.getpid())
     out = run_limited(
-        [
-            sys.executable,
-            "-m",
-            "sb3_gaits",
-            "sweep",
-            "--gaits",
-            "walk",
-            "--seeds",
-            "0",
-            "1",
-            "-o",
-            str(tmp_path / "sweep"),
-            "-n",
-            "128",
-            "--speeds",
-            "0.5",
-            "--episodes",
-            "1",
-            "--steps",
-            "30",
-            "--cpus-per-run",
-            "1",
-            "--",
-            *TINY_TRAINING,
-        ],
+        [sys.executable, "-m", "sb3_gaits", *tiny_sweep_args(tmp_path / "sweep", ["walk"], [0, 1])],
         cwd=tmp_path,
     )
     assert "finished walk seed 0" in out and "finished walk seed 1" in out

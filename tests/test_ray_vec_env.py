@@ -7,7 +7,7 @@ import cloudpickle
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import TINY_TRAINING, tiny_train_args
+from conftest import tiny_sweep_args, tiny_train_args
 
 ray = pytest.importorskip("ray")
 
@@ -230,28 +230,7 @@ def test_train_with_vec_env_ray(tmp_path):
 def test_sweep_runs_each_gait_and_seed_once_and_resumes(tmp_path, capsys):
     from sb3_gaits.cli import main as cli_main
 
-    args = [
-        "sweep",
-        "--gaits",
-        "walk",
-        "hop",
-        "--seeds",
-        "0",
-        "-o",
-        str(tmp_path),
-        "-n",
-        "128",
-        "--speeds",
-        "0.5",
-        "--episodes",
-        "1",
-        "--steps",
-        "30",
-        "--cpus-per-run",
-        "1",
-        "--",
-        *TINY_TRAINING,
-    ]
+    args = tiny_sweep_args(tmp_path, ["walk", "hop"], [0])
     assert cli_main(args) == 0
     for gait in ("walk", "hop"):
         run = tmp_path / "runs" / f"{gait}_seed0"

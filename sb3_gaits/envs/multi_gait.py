@@ -113,7 +113,9 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     ``info`` carries ``reward_standing_cost`` and ``reward_hop_symmetry`` besides the
     single-gait components, and ``gait_family``.
 
-    :param env: the biped env (measuring ``foot_position`` besides the single-gait keys).
+    :param env: the biped env (measuring ``foot_position`` besides the single-gait keys, and
+        offering ``set_command``, ``fixed_command``, ``zero_command_prob`` and
+        ``command_range`` as :class:`~sb3_gaits.envs.cassie.CassieEnv` does).
     :param weights: reward group weights and bias (:class:`RewardWeights`, or a mapping
         of some of its fields, e.g. ``{"cmd": 0.5}``, the rest staying at their defaults).
     :param gait: the one gait to command (see above); None draws gaits.
