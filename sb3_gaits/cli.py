@@ -54,6 +54,34 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _transitions(args: argparse.Namespace) -> int:
+    from sb3_gaits.transitions import run_transitions
+
+    def progress(episode, stretches):
+        falls = sum(s.fell for s in stretches)
+        print(
+            f"episode {episode + 1}/{args.episodes}: {len(stretches)} switches, {falls} falls",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    try:
+        result = run_transitions(
+            args.agent,
+            episodes=args.episodes,
+            seconds=args.seconds,
+            switch_every=tuple(args.switch_every),
+            seed=args.seed,
+            env_kwargs=args.env_kwargs,
+            progress=progress,
+        )
+    except ValueError as err:
+        print(f"sb3-gaits transitions: {err}", file=sys.stderr)
+        return 2
+    print(result.to_json() if args.json else result.text())
+    return 0 if result.met() else 1
+
+
 def _snapshot(args: argparse.Namespace) -> int:
     from sb3_gaits.snapshot import snapshot
 
@@ -213,6 +241,40 @@ def build_parser() -> argparse.ArgumentParser:
         help="also measure the policy's left-right asymmetry along each episode (mirror err)",
     )
     evaluate.set_defaults(handler=_evaluate)
+
+    trans = commands.add_parser(
+        "transitions",
+        help="measure a multi-gait agent's gait transitions (5 x 5 table); exit 1 if the bar "
+        "is not met",
+        description="Episodes that switch the gait every 3 to 4 s, in random order over stand, "
+        "walk, run, hop and gallop, each with a command inside its bar's speeds (randomization "
+        "on). Prints, per (from, to), the contact agreement with the new gait from 1 s after the "
+        "switch and the seconds until it reaches 0.85; the bar is no falls and a mean "
+        "agreement >= 0.85.",
+    )
+    trans.add_argument("agent", help="model .zip, or an rl-zoo run folder holding one")
+    trans.add_argument("--episodes", type=int, default=20, help="episodes (default: 20)")
+    trans.add_argument(
+        "--seconds", type=float, default=20.0, help="episode length, s (default: 20)"
+    )
+    trans.add_argument(
+        "--switch-every",
+        type=float,
+        nargs=2,
+        default=[3.0, 4.0],
+        metavar=("LOW", "HIGH"),
+        help="seconds between two switches, drawn in [LOW, HIGH] (default: 3 4)",
+    )
+    trans.add_argument("--seed", type=int, default=0, help="first episode's seed (default: 0)")
+    trans.add_argument("--json", action="store_true", help="print the table as JSON")
+    trans.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        action=StoreDict,
+        default={},
+        help="env keywords replacing the agent's own, as for evaluate",
+    )
+    trans.set_defaults(handler=_transitions)
 
     snap = commands.add_parser(
         "snapshot",

@@ -647,3 +647,31 @@ def test_rescale_targets_refuses_bad_input(trained, tmp_path, capsys):
     with pytest.raises(ValueError, match="rl_model_vecnormalize_256_steps.pkl does not exist"):
         rescale_targets(lone, tmp_path / "out", (0.4, 0.4, 1.0, 1.5, 1.0))
     assert not (tmp_path / "out").exists()
+
+
+def test_transitions_command_measures_every_switch(trained, capsys):
+    _, run = trained
+    code = cli_main(
+        [
+            "transitions",
+            str(run / "rl_model_256_steps.zip"),
+            "--episodes",
+            "2",
+            "--seconds",
+            "1.5",
+            "--switch-every",
+            "0.3",
+            "0.4",
+            "--json",
+        ]
+    )
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert code == (0 if out["bar_met"] else 1)
+    assert "episode 2/2" in captured.err
+    assert out["transitions"] >= 2
+    cells = [cell for row in out["table"].values() for cell in row.values()]
+    assert sum(c["count"] for c in cells) == out["transitions"]
+    assert all(source != target for source, row in out["table"].items() for target in row)
+    assert cli_main(["transitions", str(run), "--episodes", "0"]) == 2
+    assert "episodes must be >= 1" in capsys.readouterr().err

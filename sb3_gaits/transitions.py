@@ -1,0 +1,247 @@
+"""``sb3-gaits transitions AGENT``: how a multi-gait agent moves from one gait to another.
+
+Each episode (dynamics randomization on, from rest) starts in a random gait of
+:data:`~sb3_gaits.envs.multi_gait.MULTI_GAIT_NAMES` and switches every ``switch_every`` seconds
+(drawn per switch) to another one, in random order, each with a forward command drawn inside
+its bar's speeds (:data:`COMMAND_RANGES`). Every stretch between two switches is one
+transition ``from -> to``; of it are measured:
+
+- **agreement**: the mean over steps and feet of measured contact == the new gait's commanded
+  stance, from ``settle_after`` seconds after the switch to the next switch (or the episode's
+  end);
+- **settling time**: seconds from the switch until the agreement over one cycle of the new
+  gait first reaches ``threshold``; NaN if it never does;
+- **falls**: whether the episode ended in a fall during the stretch.
+
+The bar: no falls, and a mean agreement >= ``threshold`` (0.85) over all stretches.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sb3_gaits.envs.multi_gait import MULTI_GAIT_NAMES, multi_gait_spec
+
+#: Forward command (m/s) of each gait during a transition run: its bar's speeds.
+COMMAND_RANGES = {
+    "stand": (0.0, 0.0),
+    "walk": (0.5, 1.5),
+    "run": (1.5, 2.0),
+    "hop": (0.0, 0.5),
+    "gallop": (0.5, 1.0),
+}
+ENV_ID = "CassieMultiGait-v0"
+
+
+@dataclass
+class Stretch:
+    """One transition: the gaits, when it began, and per step the agreement and time."""
+
+    source: str
+    target: str
+    start: float
+    times: list[float] = field(default_factory=list)
+    agreement: list[float] = field(default_factory=list)
+    fell: bool = False
+
+    def measured_agreement(self, settle_after: float) -> float:
+        t = np.asarray(self.times)
+        a = np.asarray(self.agreement)
+        keep = t >= self.start + settle_after
+        return float(a[keep].mean()) if keep.any() else float("nan")
+
+    def settling_time(self, threshold: float, cycle_steps: int) -> float:
+        a = np.asarray(self.agreement)
+        if len(a) < cycle_steps:
+            return float("nan")
+        window = np.convolve(a, np.ones(cycle_steps) / cycle_steps, mode="valid")
+        reached = np.flatnonzero(window >= threshold)
+        return float(self.times[reached[0]] - self.start) if reached.size else float("nan")
+
+
+@dataclass
+class TransitionResult:
+    """Every stretch of every episode, and the 5 x 5 summary."""
+
+    stretches: list[Stretch]
+    settle_after: float
+    threshold: float
+    cycle_steps: dict[str, int]
+
+    def table(self) -> dict[str, dict[str, dict[str, float]]]:
+        """``table[from][to]`` = {"agreement", "settling_time", "count", "falls"}."""
+        cells: defaultdict[tuple[str, str], list[Stretch]] = defaultdict(list)
+        for s in self.stretches:
+            cells[(s.source, s.target)].append(s)
+        out: dict[str, dict[str, dict[str, float]]] = {}
+        for (source, target), group in sorted(cells.items()):
+            agreements = [s.measured_agreement(self.settle_after) for s in group]
+            settles = [s.settling_time(self.threshold, self.cycle_steps[target]) for s in group]
+            out.setdefault(source, {})[target] = {
+                "agreement": _nanmean(agreements),
+                "settling_time": _nanmean(settles),
+                "count": len(group),
+                "falls": sum(s.fell for s in group),
+            }
+        return out
+
+    def mean_agreement(self) -> float:
+        return _nanmean([s.measured_agreement(self.settle_after) for s in self.stretches])
+
+    def falls(self) -> int:
+        return sum(s.fell for s in self.stretches)
+
+    def met(self) -> bool:
+        agreement = self.mean_agreement()
+        return self.falls() == 0 and bool(np.isfinite(agreement) and agreement >= self.threshold)
+
+    def text(self) -> str:
+        """The two 5 x 5 tables (agreement, settling time in s) and the verdict."""
+        table = self.table()
+        lines = []
+        for key, title, fmt in (
+            ("agreement", f"agreement from {self.settle_after:g} s after the switch", "{:.3f}"),
+            ("settling_time", f"seconds until the agreement reaches {self.threshold}", "{:.2f}"),
+        ):
+            lines.append(f"{title} (rows: from, columns: to)")
+            lines.append("from \\ to".ljust(10) + "".join(g.rjust(9) for g in MULTI_GAIT_NAMES))
+            for source in MULTI_GAIT_NAMES:
+                cells = []
+                for target in MULTI_GAIT_NAMES:
+                    cell = table.get(source, {}).get(target)
+                    value = cell[key] if cell else float("nan")
+                    cells.append((fmt.format(value) if np.isfinite(value) else "-").rjust(9))
+                lines.append(source.ljust(10) + "".join(cells))
+            lines.append("")
+        lines.append(
+            f"{len(self.stretches)} transitions, {self.falls()} falls, mean agreement "
+            f"{self.mean_agreement():.3f}: bar {'met' if self.met() else 'NOT met'}"
+        )
+        return "\n".join(lines)
+
+    def to_json(self) -> str:
+        return json.dumps(
+            {
+                "table": self.table(),
+                "transitions": len(self.stretches),
+                "falls": self.falls(),
+                "mean_agreement": self.mean_agreement(),
+                "bar_met": self.met(),
+            },
+            indent=2,
+        )
+
+
+def _nanmean(values: Sequence[float]) -> float:
+    finite = [v for v in values if np.isfinite(v)]
+    return float(np.mean(finite)) if finite else float("nan")
+
+
+def run_transitions(
+    agent: str | Path,
+    episodes: int = 20,
+    seconds: float = 20.0,
+    switch_every: tuple[float, float] = (3.0, 4.0),
+    settle_after: float = 1.0,
+    threshold: float = 0.85,
+    seed: int = 0,
+    env_kwargs: dict | None = None,
+    progress=None,
+) -> TransitionResult:
+    """Run the transition episodes of a multi-gait ``agent`` (see the module docstring).
+
+    :param agent: model ``.zip`` or run folder (its statistics and env kwargs are found as for
+        ``sb3-gaits evaluate``).
+    :param episodes: episodes to run.
+    :param seconds: episode length in simulated seconds.
+    :param switch_every: range of the time between two switches, s.
+    :param settle_after: seconds after a switch before its agreement counts.
+    :param threshold: agreement of the bar, and the level the settling time waits for.
+    :param seed: seed of the first episode (each episode adds one) and of the gait order.
+    :param env_kwargs: env keywords replacing the agent's own (``{"physics_dt": "1kHz"}``).
+    :param progress: called with each finished episode's index and stretches, if given.
+    """
+    from sb3_gaits.evaluation import (
+        find_vecnormalize,
+        make_eval_env,
+        replay_env_kwargs,
+        resolve_agent,
+    )
+    from sb3_gaits.zoo import load_model
+
+    if episodes < 1 or seconds <= 0 or not 0 < switch_every[0] <= switch_every[1]:
+        raise ValueError(
+            "episodes must be >= 1, seconds > 0 and switch_every a range 0 < low <= high, got "
+            f"{episodes}, {seconds}, {switch_every}"
+        )
+    # Any agent with the multi-gait env's spaces runs in it (a walk agent does, for instance).
+    agent, env_id = resolve_agent(agent, ENV_ID)
+    model = load_model(agent, "agent")
+    stats = find_vecnormalize(agent, env_id)
+    rng = np.random.default_rng(seed)
+    stretches: list[Stretch] = []
+    policy_rate = 40.0
+    for episode in range(episodes):
+        first = str(rng.choice(MULTI_GAIT_NAMES))
+        kwargs = {
+            **replay_env_kwargs(agent, env_id),
+            **(env_kwargs or {}),
+            "gait": first,
+            "command": (_draw_command(rng, first), 0.0),
+            "dynamics_randomization": True,
+            "max_episode_steps": 10**6,
+        }
+        env = make_eval_env(env_id, kwargs, stats)
+        policy_rate = float(env.get_attr("metadata")[0]["render_fps"])
+        found = _run_episode(model, env, rng, first, seconds, switch_every, seed + episode)
+        env.close()
+        stretches += found
+        if progress is not None:
+            progress(episode, found)
+    cycle_steps = {
+        g: max(1, round(multi_gait_spec(g).period * policy_rate)) for g in MULTI_GAIT_NAMES
+    }
+    return TransitionResult(stretches, settle_after, threshold, cycle_steps)
+
+
+def _draw_command(rng: np.random.Generator, gait: str) -> float:
+    return float(rng.uniform(*COMMAND_RANGES[gait]))
+
+
+def _run_episode(model, env, rng, first, seconds, switch_every, seed) -> list[Stretch]:
+    """One episode of switches; its stretches (the first gait's own stretch is not a
+    transition and is left out)."""
+    env.seed(seed)
+    obs = env.reset()
+    state, start = None, np.ones(1, dtype=bool)
+    gait, t = first, 0.0
+    next_switch = float(rng.uniform(*switch_every))
+    stretches: list[Stretch] = []
+    while t < seconds:
+        if t >= next_switch:
+            target = str(rng.choice([g for g in MULTI_GAIT_NAMES if g != gait]))
+            env.env_method("set_gait", target)
+            env.env_method("set_command", (_draw_command(rng, target), 0.0))
+            stretches.append(Stretch(gait, target, t))
+            gait, next_switch = target, t + float(rng.uniform(*switch_every))
+        action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
+        obs, _, done, infos = env.step(action)
+        start = done
+        info = infos[0]
+        t += info["dt"]
+        if stretches:
+            stretches[-1].times.append(t)
+            stretches[-1].agreement.append(
+                float(np.mean(info["foot_contact"] == info["expected_stance"]))
+            )
+        if done[0]:
+            if stretches and (info.get("fell") or info.get("physics_error")):
+                stretches[-1].fell = True
+            break
+    return stretches

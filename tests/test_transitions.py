@@ -1,0 +1,44 @@
+"""Transition measures on synthetic stretches (no simulator)."""
+
+import math
+
+import pytest
+
+from sb3_gaits.transitions import Stretch, TransitionResult
+
+
+def stretch(source, target, agreement, start=3.0, dt=0.025, fell=False):
+    times = [start + dt * (k + 1) for k in range(len(agreement))]
+    return Stretch(source, target, start, times, list(agreement), fell)
+
+
+def test_agreement_counts_from_the_settling_time_on():
+    s = stretch("walk", "hop", [0.0] * 39 + [1.0] * 81)  # misses until 1 s after, then right
+    assert s.measured_agreement(settle_after=1.0) == pytest.approx(1.0)
+    assert s.measured_agreement(settle_after=0.0) == pytest.approx(81 / 120)
+
+
+def test_settling_time_is_when_one_cycle_first_reaches_the_threshold():
+    s = stretch("walk", "hop", [0.5] * 20 + [1.0] * 60)
+    # A 24-step cycle reaches 0.85 once 0.5 is at most 7 of its 24 steps: window 13 on.
+    assert s.settling_time(0.85, cycle_steps=24) == pytest.approx(0.025 * 14)
+    assert math.isnan(stretch("walk", "hop", [0.5] * 60).settling_time(0.85, 24))
+
+
+def test_table_and_bar():
+    result = TransitionResult(
+        [
+            stretch("walk", "hop", [1.0] * 80),
+            stretch("walk", "hop", [0.9] * 80),
+            stretch("hop", "run", [0.9] * 80, fell=True),
+        ],
+        settle_after=1.0,
+        threshold=0.85,
+        cycle_steps={"hop": 24, "run": 24},
+    )
+    table = result.table()
+    assert table["walk"]["hop"]["count"] == 2
+    assert table["walk"]["hop"]["agreement"] == pytest.approx(0.95)
+    assert table["hop"]["run"]["falls"] == 1
+    assert result.falls() == 1 and not result.met()
+    assert "3 transitions, 1 falls" in result.text()
