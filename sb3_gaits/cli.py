@@ -40,12 +40,18 @@ def _evaluate(args: argparse.Namespace) -> int:
             seed=args.seed,
             mirror=args.mirror,
             env_kwargs=args.env_kwargs,
+            progress=lambda row: print(
+                f"vx {row['vx']:.2f}: {row['episodes']} episodes, falls {row['fall_rate']:.2f},"
+                f" |vx err| {row['vx_error']:.3f}",
+                file=sys.stderr,
+                flush=True,
+            ),
         )
     except ValueError as err:
         print(f"sb3-gaits evaluate: {err}", file=sys.stderr)
         return 2
     if args.figure:
-        save_force_figure(result, args.figure)
+        print(f"wrote {save_force_figure(result, args.figure)}", file=sys.stderr)
     print(result_json(result) if args.json else result.table())
     if bar is not None:
         verdicts = bar.check(result.rows)
@@ -220,12 +226,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="check the gait-fidelity bar of this gait (walk, hop, run, gallop, stand); exit "
         "status 1 if not met",
     )
-    evaluate.add_argument("--episodes", type=int, default=5, help="episodes per speed")
-    evaluate.add_argument("--steps", type=int, default=400, help="steps per episode (40 Hz)")
+    evaluate.add_argument("--episodes", type=int, default=5, help="episodes per speed (default: 5)")
+    evaluate.add_argument(
+        "--steps", type=int, default=400, help="steps per episode, 40 Hz (default: 400 = 10 s)"
+    )
     evaluate.add_argument(
         "--no-randomization", action="store_true", help="evaluate on the nominal dynamics"
     )
-    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--seed", type=int, default=0, help="first episode's seed (default: 0)")
     evaluate.add_argument("--figure", help="write the Fig. 5 force profile to this image")
     evaluate.add_argument("--json", action="store_true", help="print the rows as JSON")
     evaluate.add_argument(

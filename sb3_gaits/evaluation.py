@@ -164,6 +164,7 @@ def evaluate_agent(
     deterministic: bool = True,
     mirror: bool = False,
     env_kwargs: dict | None = None,
+    progress=None,
 ) -> EvaluationResult:
     """Run ``episodes`` episodes of ``steps`` steps at each commanded forward speed.
 
@@ -184,6 +185,7 @@ def evaluate_agent(
         (a - M_a(a_mirrored))^2 (normalized action units; 0 for a perfectly symmetric policy).
         The training loss ``train/mirror_loss`` is the same quantity on the stochastic
         training pieces.
+    :param progress: called with each speed's row as soon as it is measured, if given.
     :param env_kwargs: env keywords that replace the agent's own, for example
         ``{"physics_dt": "2kHz"}`` to run it at another physics rate than it was trained at.
     """
@@ -219,6 +221,8 @@ def evaluate_agent(
         rows.append(_summarize(spec, float(vx), speed_records))
         if mirror:
             rows[-1]["mirror_error"] = float(np.mean(mirror_errors))
+        if progress is not None:
+            progress(rows[-1])
     return EvaluationResult(rows, records, spec)
 
 
@@ -299,7 +303,7 @@ def mean_force_profile(records: Sequence[GaitRecord], bins: int = 50):
 def save_force_figure(result: EvaluationResult, path: str | Path) -> Path:
     """The paper's Fig. 5 for this agent: mean measured GRF per foot over the cycle (all
     speeds) beside E[C_frc] of the commanded gait."""
-    from sb3_gaits.plotting import plt
+    from sb3_gaits.plotting import plt, save_figure
 
     records = [r for rs in result.records.values() for r in rs]
     centers, profile = mean_force_profile(records)
@@ -326,11 +330,7 @@ def save_force_figure(result: EvaluationResult, path: str | Path) -> Path:
                 handles, ["mean measured GRF", r"E[$C_{frc}$]"], loc="upper right", fontsize=8
             )
     axes[-1].set_xlabel(r"cycle time $\phi$")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def result_json(result: EvaluationResult) -> str:

@@ -107,14 +107,22 @@ def plot_gait(spec: GaitSpec, n_points: int = 1000) -> Figure:
     return fig
 
 
-def save_gait_figure(spec: GaitSpec, path: str | Path) -> Path:
-    """Render :func:`plot_gait` to ``path`` (format from the suffix) and return the path."""
+def save_figure(fig, path: str | Path) -> Path:
+    """Write ``fig`` to ``path`` (format from the suffix; ``.png`` added when there is none),
+    close it, and return the path written."""
     path = Path(path)
+    if not path.suffix:
+        path = path.with_suffix(".png")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig = plot_gait(spec)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def save_gait_figure(spec: GaitSpec, path: str | Path) -> Path:
+    """Render :func:`plot_gait` to ``path`` and return the path written (see
+    :func:`save_figure`)."""
+    return save_figure(plot_gait(spec), path)
 
 
 def save_learning_curve(curve_csv: Path, path: Path) -> Path:
@@ -157,7 +165,4 @@ def save_learning_curve(curve_csv: Path, path: Path) -> Path:
         ax.set_ylabel("mean forward speed (m/s)")
         ax.legend(loc="best", fontsize=8)
     ax.set_xlabel("samples (millions)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -263,7 +263,14 @@ def test_evaluate_starts_at_rest_even_after_moving_start_training(trained, tmp_p
 def test_evaluate_with_the_bar_reports_a_tiny_agent_as_failing(trained, capsys):
     _, run = trained
     code = cli_main(["evaluate", str(run), "--bar", "walk", "--episodes", "1", "--steps", "30"])
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out
+    # A line per speed as it is measured, on stderr (stdout stays the table or JSON).
+    assert [line.split(":")[0] for line in captured.err.splitlines() if line.startswith("vx ")] == [
+        "vx 0.50",
+        "vx 1.00",
+        "vx 1.50",
+    ]
     # The bar's three speeds were evaluated, and an untrained agent falls.
     assert code == 1 and out.rstrip().endswith("bar NOT met")
     assert "vx 1.50: no falls" in out and "FAIL" in out

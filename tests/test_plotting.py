@@ -25,6 +25,13 @@ def test_plot_gait_cli_writes_png(tmp_path, gait):
     assert out.stat().st_size > 20_000
 
 
+def test_a_path_without_a_suffix_gets_png_and_is_the_one_printed(tmp_path, capsys):
+    assert main(["plot-gait", "hop", "-o", str(tmp_path / "out" / "hop")]) == 0
+    written = tmp_path / "out" / "hop.png"
+    assert capsys.readouterr().out.strip() == str(written)
+    assert written.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_plot_gait_unknown_name(tmp_path, capsys):
     assert main(["plot-gait", "moonwalk", "-o", str(tmp_path / "x.png")]) == 2
     assert "valid gaits are" in capsys.readouterr().err
