@@ -11,11 +11,22 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-from sb3_gaits.zoo import ALGO, TRAINED_AGENTS, expand_gait_option, run_zoo, with_defaults
+from sb3_gaits.zoo import (
+    ALGO,
+    TRAINED_AGENTS,
+    expand_gait_option,
+    require_trained_agent,
+    run_zoo,
+    user_error,
+    with_defaults,
+)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+    try:
+        argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+    except ValueError as err:
+        user_error("sb3_gaits.enjoy", str(err))
     argv = with_defaults(
         argv,
         [
@@ -24,6 +35,7 @@ def main(argv: Sequence[str] | None = None) -> None:
             (("-f", "--folder"), ["-f", str(TRAINED_AGENTS)]),
         ],
     )
+    require_trained_agent(argv, "sb3_gaits.enjoy")
     run_zoo("enjoy", argv, "sb3_gaits.enjoy")
 
 

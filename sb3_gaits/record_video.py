@@ -15,15 +15,27 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import sys  # noqa: E402
 from collections.abc import Sequence  # noqa: E402
 
-from sb3_gaits.zoo import ALGO, TRAINED_AGENTS, expand_gait_option, run_zoo, with_defaults
+from sb3_gaits.zoo import (
+    ALGO,
+    TRAINED_AGENTS,
+    expand_gait_option,
+    require_trained_agent,
+    run_zoo,
+    user_error,
+    with_defaults,
+)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+    try:
+        argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+    except ValueError as err:
+        user_error("sb3_gaits.record_video", str(err))
     argv = with_defaults(
         argv,
         [(("--algo",), ["--algo", ALGO]), (("-f", "--folder"), ["-f", str(TRAINED_AGENTS)])],
     )
+    require_trained_agent(argv, "sb3_gaits.record_video")
     run_zoo("record_video", argv, "sb3_gaits.record_video")
 
 

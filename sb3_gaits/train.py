@@ -29,13 +29,17 @@ from sb3_gaits.zoo import (
     has_flag,
     run_zoo,
     use_vec_env,
+    user_error,
     with_defaults,
 )
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
-    argv, vec_env, ray_kwargs = extract_vec_env_options(argv)
+    try:
+        argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+        argv, vec_env, ray_kwargs = extract_vec_env_options(argv)
+    except ValueError as err:  # an unknown gait, a malformed Ray flag
+        user_error("sb3_gaits.train", str(err))
     if not CONF_FILE.is_file() and not has_flag(argv, "-conf", "--conf-file"):
         # zoo_configs/ sits beside the package in a source checkout (pip install -e .).
         raise SystemExit(

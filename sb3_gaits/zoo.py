@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 #: The rl-zoo algorithm name our MirrorRecurrentPPO takes over.
 ALGO = "ppo_lstm"
@@ -238,6 +239,41 @@ def gait_env_id(gait: str) -> str:
             f"{MULTI_GAIT} for the multi-gait env"
         )
     return f"Cassie{gait.capitalize()}-v0"
+
+
+def user_error(prog: str, message: str) -> NoReturn:
+    """End a command on a user's mistake: one line on stderr, exit status 2, no traceback."""
+    print(f"{prog}: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def option_value(argv: Sequence[str], *flags: str) -> str | None:
+    """The value given to any of ``flags`` (``--flag value`` or ``--flag=value``), or None."""
+    for i, word in enumerate(argv):
+        if word in flags and i + 1 < len(argv):
+            return argv[i + 1]
+        if "=" in word and word.split("=", 1)[0] in flags:
+            return word.split("=", 1)[1]
+    return None
+
+
+def require_trained_agent(argv: Sequence[str], prog: str) -> None:
+    """Stop with a sentence (not rl-zoo's traceback) when the agents folder of ``argv`` has no
+    run of its env: say which agents ship and how to train the one asked for."""
+    env_id, folder = option_value(argv, "--env"), option_value(argv, "-f", "--folder")
+    algo = option_value(argv, "--algo") or ALGO
+    if env_id is None or folder is None:
+        return  # rl-zoo's own defaults and messages apply
+    if any(p.is_dir() for p in (Path(folder) / algo).glob(f"{env_id}_[0-9]*")):
+        return
+    shipped = sorted(p.name.rsplit("_", 1)[0] for p in (TRAINED_AGENTS / ALGO).glob("*_[0-9]*"))
+    gait = env_id.removeprefix("Cassie").removesuffix("-v0").lower()
+    how = "--gait multi" if env_id == "CassieMultiGait-v0" else f"--gait {gait}"
+    user_error(
+        prog,
+        f"no trained {algo} agent for {env_id} in {folder}; the agents that ship are "
+        f"{', '.join(shipped) or 'none'}; train one with: python -m sb3_gaits.train {how}",
+    )
 
 
 def expand_gait_option(argv: Sequence[str]) -> list[str]:

@@ -682,3 +682,29 @@ def test_transitions_command_measures_every_switch(trained, capsys):
     assert all(source != target for source, row in out["table"].items() for target in row)
     assert cli_main(["transitions", str(run), "--episodes", "0"]) == 2
     assert "episodes must be >= 1" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "--gait", "skipping"], "unknown gait 'skipping'; valid gaits are gallop, hop"),
+        (["enjoy", "--gait", "skipping"], "unknown gait 'skipping'"),
+        (["train", "--gait", "walk", "--envs-per-actor", "two"], "takes a whole number"),
+        (
+            ["enjoy", "--gait", "skip", "--no-render"],
+            "no trained ppo_lstm agent for CassieSkip-v0 in ",
+        ),
+        (
+            ["record-video", "--gait", "run", "-n", "10"],
+            "python -m sb3_gaits.train --gait run",
+        ),
+    ],
+)
+def test_user_mistakes_are_one_line_and_exit_2(argv, message):
+    done = subprocess.run(
+        [sys.executable, "-m", "sb3_gaits", *argv], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert message in done.stderr and "Traceback" not in done.stderr + done.stdout
+    if "no trained" in message:
+        assert "CassieHop-v0, CassieWalk-v0" in done.stderr  # the agents that ship
