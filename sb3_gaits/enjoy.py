@@ -15,16 +15,32 @@ from sb3_gaits.zoo import (
     ALGO,
     TRAINED_AGENTS,
     expand_gait_option,
+    print_package_help,
     require_trained_agent,
     run_zoo,
     user_error,
     with_defaults,
 )
 
+#: Printed before rl-zoo's own help by ``--help``.
+PACKAGE_HELP = """\
+sb3-gaits enjoy (python -m sb3_gaits.enjoy): rl-zoo3's enjoy with sb3-gaits' additions.
+
+sb3-gaits options:
+  --gait NAME              short for --env CassieName-v0 (walk, hop, ...), or multi
+
+Defaults this package changes:
+  --algo ppo_lstm
+  --gym-packages sb3_gaits
+  -f FOLDER                the shipped trained_agents/ folder
+"""
+
 
 def main(argv: Sequence[str] | None = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    print_package_help(argv, PACKAGE_HELP)
     try:
-        argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+        argv = expand_gait_option(argv)
     except ValueError as err:
         user_error("sb3_gaits.enjoy", str(err))
     argv = with_defaults(

@@ -19,16 +19,32 @@ from sb3_gaits.zoo import (
     ALGO,
     TRAINED_AGENTS,
     expand_gait_option,
+    print_package_help,
     require_trained_agent,
     run_zoo,
     user_error,
     with_defaults,
 )
 
+#: Printed before rl-zoo's own help by ``--help``.
+PACKAGE_HELP = """\
+sb3-gaits record-video (python -m sb3_gaits.record_video): rl-zoo3's record_video with
+sb3-gaits' additions. Renders headless (MUJOCO_GL=egl).
+
+sb3-gaits options:
+  --gait NAME              short for --env CassieName-v0 (walk, hop, ...), or multi
+
+Defaults this package changes:
+  --algo ppo_lstm
+  -f FOLDER                the shipped trained_agents/ folder
+"""
+
 
 def main(argv: Sequence[str] | None = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    print_package_help(argv, PACKAGE_HELP)
     try:
-        argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+        argv = expand_gait_option(argv)
     except ValueError as err:
         user_error("sb3_gaits.record_video", str(err))
     argv = with_defaults(

@@ -27,16 +27,39 @@ from sb3_gaits.zoo import (
     expand_gait_option,
     extract_vec_env_options,
     has_flag,
+    print_package_help,
     run_zoo,
     use_vec_env,
     user_error,
     with_defaults,
 )
 
+#: Printed before rl-zoo's own help by ``--help``.
+PACKAGE_HELP = """\
+sb3-gaits train (python -m sb3_gaits.train): rl-zoo3's train with sb3-gaits' additions.
+
+sb3-gaits options:
+  --gait NAME              short for --env CassieName-v0 (walk, hop, run, gallop, stand, skip),
+                           or multi for CassieMultiGait-v0
+  --vec-env {dummy,subproc,actor-workers,ray}
+                           actor-workers: env workers that also step the actor (the fastest on
+                           one machine); ray: envs in Ray actors (RAY_ADDRESS joins a cluster)
+  --envs-per-actor N       Ray only: envs per Ray actor (default: 1)
+  --ray-startup-timeout S  Ray only: seconds the actors may take to start (default: 60)
+
+Defaults this package changes:
+  --algo ppo_lstm          MirrorRecurrentPPO (PD-gain LSTM policy, mirror loss)
+  --conf-file FILE         the package's zoo_configs/ppo_lstm.yml (physics 520Hz)
+  --gym-packages sb3_gaits
+  --progress               on
+"""
+
 
 def main(argv: Sequence[str] | None = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    print_package_help(argv, PACKAGE_HELP)
     try:
-        argv = expand_gait_option(sys.argv[1:] if argv is None else argv)
+        argv = expand_gait_option(argv)
         argv, vec_env, ray_kwargs = extract_vec_env_options(argv)
     except ValueError as err:  # an unknown gait, a malformed Ray flag
         user_error("sb3_gaits.train", str(err))

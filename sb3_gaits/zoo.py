@@ -241,6 +241,13 @@ def gait_env_id(gait: str) -> str:
     return f"Cassie{gait.capitalize()}-v0"
 
 
+def print_package_help(argv: Sequence[str], text: str) -> None:
+    """With ``-h``/``--help`` in ``argv``, print this package's flags and changed defaults
+    (``text``) before rl-zoo prints its own help."""
+    if "-h" in argv or "--help" in argv:
+        print(text.rstrip() + "\n\nrl-zoo3's own options follow.\n", flush=True)
+
+
 def user_error(prog: str, message: str) -> NoReturn:
     """End a command on a user's mistake: one line on stderr, exit status 2, no traceback."""
     print(f"{prog}: {message}", file=sys.stderr)

@@ -708,3 +708,19 @@ def test_user_mistakes_are_one_line_and_exit_2(argv, message):
     assert message in done.stderr and "Traceback" not in done.stderr + done.stdout
     if "no trained" in message:
         assert "CassieHop-v0, CassieWalk-v0" in done.stderr  # the agents that ship
+
+
+@pytest.mark.parametrize("command", ["train", "enjoy", "record-video"])
+def test_help_shows_the_package_flags_before_rl_zoos(command):
+    done = subprocess.run(
+        [sys.executable, "-m", "sb3_gaits", command, "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    ours, _, zoo = done.stdout.partition("rl-zoo3's own options follow.")
+    assert "--gait NAME" in ours and "--algo ppo_lstm" in ours
+    assert "usage:" in zoo and "usage:" not in ours
+    if command == "train":
+        assert "actor-workers" in ours and "--envs-per-actor" in ours
