@@ -1,7 +1,8 @@
 """``python -m sb3_gaits.record_video`` (also ``sb3-gaits record-video``): rl-zoo3's
 record_video, which has no ``--gym-packages`` of its own, with the sb3-gaits envs registered.
 
-Defaults when not given: ``--algo ppo_lstm``, ``-f`` the shipped ``trained_agents/`` folder.
+Defaults when not given: ``--algo ppo_lstm``, ``-f`` the shipped ``trained_agents/`` folder,
+``-o videos`` (in the current folder, not inside the agent's).
 ``--gait walk`` is short for ``--env CassieWalk-v0``. Renders headless (``MUJOCO_GL=egl``).
 """
 
@@ -37,6 +38,7 @@ sb3-gaits options:
 Defaults this package changes:
   --algo ppo_lstm
   -f FOLDER                the shipped trained_agents/ folder
+  -o FOLDER                videos (in the current folder; rl-zoo's is the agent's own)
 """
 
 
@@ -49,7 +51,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         user_error("sb3_gaits.record_video", str(err))
     argv = with_defaults(
         argv,
-        [(("--algo",), ["--algo", ALGO]), (("-f", "--folder"), ["-f", str(TRAINED_AGENTS)])],
+        [
+            (("--algo",), ["--algo", ALGO]),
+            (("-f", "--folder"), ["-f", str(TRAINED_AGENTS)]),
+            # rl-zoo's default writes into the agent's folder, the shipped ones among them.
+            (("-o", "--output-folder"), ["-o", "videos"]),
+        ],
     )
     require_trained_agent(argv, "sb3_gaits.record_video")
     run_zoo("record_video", argv, "sb3_gaits.record_video")

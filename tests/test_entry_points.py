@@ -167,6 +167,31 @@ def test_record_video(trained, tmp_path):
     assert list(Path(tmp_path).rglob("*.mp4"))
 
 
+def test_record_video_writes_to_the_current_folder_by_default(trained, tmp_path):
+    folder, run = trained
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sb3_gaits",
+            "record-video",
+            "--env",
+            "CassieWalk-v0",
+            "-f",
+            str(folder),
+            "-n",
+            "10",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert list((tmp_path / "videos").rglob("*.mp4"))
+    assert not (run / "videos").exists()
+
+
 def test_evaluate_numbers_match_the_recorded_contacts(trained, tmp_path):
     from sb3_gaits.evaluation import evaluate_agent
 
