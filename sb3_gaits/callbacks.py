@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from collections import defaultdict, deque
+from datetime import timedelta
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -157,3 +159,72 @@ def _fidelity_scalars(record: GaitRecord, info: dict, prefix: str) -> dict[str, 
     }
     out.update({f"{prefix}{name}": metrics[name] for name in FIDELITY_SCALARS})
     return out
+
+
+class TrainingProgressCallback(BaseCallback):
+    """Plain progress lines that tell the truth on every VecEnv, in a terminal or a log file.
+
+    At the start, a line saying that the first rollout of N samples is being collected (so the
+    first TensorBoard point is expected after it); then at the end of each rollout, at most
+    every ``min_interval_s`` seconds, the samples done out of the total, the samples per
+    wall-clock second over the last ``window`` rollouts and updates, and the ETA at that rate.
+    Counting at rollout ends is what keeps the rate honest: with env workers that collect a
+    whole rollout on their own, the steps reach the callbacks only afterwards, all at once.
+
+    :param window: rollouts the rate is measured over.
+    :param min_interval_s: least seconds between two lines.
+    :param stream: where the lines go (default ``sys.stdout``).
+    :param verbose: verbosity.
+    """
+
+    def __init__(self, window: int = 3, min_interval_s: float = 30.0, stream=None, verbose=0):
+        super().__init__(verbose)
+        self.window = int(window)
+        self.min_interval_s = float(min_interval_s)
+        self.stream = stream
+        self._marks: deque[tuple[float, int]] = deque(maxlen=self.window + 1)
+        self._last_line = -float("inf")
+        self._total = 0
+
+    def _print(self, text: str) -> None:
+        print(text, file=self.stream or sys.stdout, flush=True)
+
+    def _on_training_start(self) -> None:
+        # learn() has set _total_timesteps to the end count (a resumed run's included).
+        self._total = int(self.model._total_timesteps)
+        rollout = int(self.model.n_steps * self.training_env.num_envs)
+        self._marks.clear()
+        self._marks.append((time.perf_counter(), self.num_timesteps))
+        self._print(
+            f"collecting the first rollout of {rollout:,} samples (from {self.num_timesteps:,});"
+            f" progress and the first TensorBoard point follow when it and its update are done"
+        )
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        # A rollout starts after the previous one's update: the mark covers both.
+        now = time.perf_counter()
+        if self._marks and self.num_timesteps == self._marks[-1][1]:
+            return
+        self._marks.append((now, self.num_timesteps))
+        if now - self._last_line >= self.min_interval_s:
+            self._last_line = now
+            self._print(self.progress_line())
+
+    def _on_training_end(self) -> None:
+        self._marks.append((time.perf_counter(), self.num_timesteps))
+        self._print(self.progress_line())
+
+    def progress_line(self) -> str:
+        """The samples done, the recent rate and the ETA."""
+        (t0, n0), (t1, n1) = self._marks[0], self._marks[-1]
+        done, total = self.num_timesteps, max(self._total, 1)
+        rate = (n1 - n0) / (t1 - t0) if t1 > t0 and n1 > n0 else float("nan")
+        left = max(total - done, 0)
+        eta = str(timedelta(seconds=round(left / rate))) if rate == rate and rate > 0 else "?"
+        return (
+            f"samples {done:,} / {total:,} ({100 * done / total:.1f}%), {rate:,.0f} samples/s "
+            f"over the last {len(self._marks) - 1} rollouts and updates, ETA {eta}"
+        )

@@ -8,7 +8,9 @@ the fastest choice on one machine) and ``--vec-env ray`` (environments in Ray ac
 is joined through ``RAY_ADDRESS``, else a local Ray starts; ``--ray-startup-timeout S``, 60 by
 default, is how long the actors may take to start). Defaults filled in when not given:
 ``--algo ppo_lstm`` (our :class:`MirrorRecurrentPPO`), ``--conf-file zoo_configs/ppo_lstm.yml``,
-``--gym-packages sb3_gaits`` and the progress bar. ``--gait NAME`` is short for
+``--gym-packages sb3_gaits``. Progress comes as plain lines from the conf file's
+``TrainingProgressCallback`` (rl-zoo's ``--progress`` bar still works when asked for).
+``--gait NAME`` is short for
 ``--env CassieName-v0``.
 
 Example::
@@ -51,7 +53,8 @@ Defaults this package changes:
   --algo ppo_lstm          MirrorRecurrentPPO (PD-gain LSTM policy, mirror loss)
   --conf-file FILE         the package's zoo_configs/ppo_lstm.yml (physics 520Hz)
   --gym-packages sb3_gaits
-  --progress               on
+  progress                 plain lines at rollout ends with the real samples/s and an ETA
+                           (the conf file's TrainingProgressCallback), instead of a bar
 """
 
 
@@ -76,7 +79,6 @@ def main(argv: Sequence[str] | None = None) -> None:
             (("--algo",), ["--algo", ALGO]),
             (("-conf", "--conf-file"), ["--conf-file", str(CONF_FILE)]),
             (("--gym-packages",), ["--gym-packages", "sb3_gaits"]),
-            (("-P", "--progress"), ["--progress"]),
         ],
     )
     run_zoo("train", argv, "sb3_gaits.train")

@@ -261,3 +261,40 @@ def test_timeouts_are_bootstrapped():
     rewards = model.rollout_buffer.rewards
     # Per-step rewards lie in [0, 1]; at each timeout gamma * V(terminal) ~ 0.99 * 5 is added.
     assert rewards.max() > 4.0 and np.sum(rewards > 2.0) == 2 * 3
+
+
+@needs_model
+@pytest.mark.parametrize("vec_env", ["dummy", "actor-workers"])
+def test_progress_lines_count_samples_at_rollout_ends(vec_env):
+    import io
+    import re
+
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sb3_gaits.actor_workers import ActorWorkerVecEnv
+    from sb3_gaits.callbacks import TrainingProgressCallback
+
+    cls = {"dummy": DummyVecEnv, "actor-workers": ActorWorkerVecEnv}[vec_env]
+    venv = VecNormalize(make_vec_env("CassieWalk-v0", n_envs=2, seed=0, vec_env_cls=cls))
+    model = MirrorRecurrentPPO(
+        "PDGainLstmPolicy", venv, n_steps=64, trajectories_per_batch=4, seed=0, policy_kwargs=SMALL
+    )
+    out = io.StringIO()
+    try:
+        model.learn(384, callback=TrainingProgressCallback(min_interval_s=0.0, stream=out))
+    finally:
+        venv.close()
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("collecting the first rollout of 128 samples (from 0)")
+    counts = [
+        int(m.group(1).replace(",", ""))
+        for m in map(re.compile(r"samples ([\d,]+) /").match, lines[1:])
+    ]
+    assert counts == [128, 256, 384]
+    assert all("/ 384 " in line for line in lines[1:]) and lines[-1].count("(100.0%)") == 1
+    rates = [
+        float(re.search(r"([\d,.]+) samples/s", line).group(1).replace(",", ""))
+        for line in lines[1:]
+    ]
+    assert all(rate > 0 for rate in rates)
+    assert "ETA 0:00:00" in lines[-1]

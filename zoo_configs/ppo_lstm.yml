@@ -23,6 +23,8 @@ CassieGait-v0: &paper
   policy_kwargs: "dict(optimizer_kwargs=dict(eps=1e-6))"   # Adam eps of the authors' code
   callback:
     - sb3_gaits.callbacks.GaitMonitorCallback
+    # Plain progress lines at rollout ends (true rate and ETA on every vec-env, in a log file too)
+    - sb3_gaits.callbacks.TrainingProgressCallback
   # Not the paper: q_frc = 1 - exp(-(|f| / 100 N)^2) instead of the Appendix's |f|^2 / 100
   # (a 10 N scale), under which a foot carrying any share of Cassie's weight scores the same
   # and only a fully unloaded foot earns anything (README, "Trained agents"). --env-kwargs
