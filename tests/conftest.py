@@ -8,6 +8,8 @@ model beside the repository) when it exists and the caller has not set it.
 import os
 from pathlib import Path
 
+import pytest
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 _SHARED_MENAGERIE = Path(__file__).resolve().parents[1].parent / "shared" / "menagerie"
@@ -79,3 +81,23 @@ def ray_and_child_processes(root_pid: int) -> set[int]:
     except psutil.NoSuchProcess:
         pass
     return procs
+
+
+#: Modules whose tests train, start processes or Ray, or run the entry points: the suite's
+#: "slow" part. ``pytest -m "not slow"`` runs the rest, for everyday work.
+SLOW_MODULES = {
+    "test_actor_workers",
+    "test_actor_workers_exit",
+    "test_entry_points",
+    "test_ray_entry_points",
+    "test_ray_vec_env",
+    "test_sweep_interrupt",
+    "test_trained_agents",
+    "test_training",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.module.__name__.rsplit(".", 1)[-1] in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)

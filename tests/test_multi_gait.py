@@ -140,6 +140,7 @@ def test_set_gait_switches_mid_episode_with_a_continuous_clock():
 
 
 @needs_model
+@pytest.mark.slow
 def test_training_logs_each_gait_family():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.logger import KVWriter, Logger
