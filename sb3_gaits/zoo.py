@@ -306,5 +306,11 @@ def run_zoo(module: str, argv: Sequence[str], prog: str) -> None:
     sys.argv = [prog, *argv]
     try:
         runpy.run_module(f"rl_zoo3.{module}", run_name="__main__", alter_sys=False)
+    except TypeError as err:
+        # A keyword the env or the algorithm does not take (--env-kwargs, --hyperparams) is
+        # the user's mistake, not a bug: say it in one line.
+        if "unexpected keyword argument" not in str(err):
+            raise
+        user_error(prog, f"{err} (check --env-kwargs and --hyperparams)")
     finally:
         sys.argv = saved

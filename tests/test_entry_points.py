@@ -723,6 +723,10 @@ def test_transitions_command_measures_every_switch(trained, capsys):
             ["record-video", "--gait", "run", "-n", "10"],
             "python -m sb3_gaits.train --gait run",
         ),
+        (
+            ["train", "--gait", "walk", "-n", "64", "--env-kwargs", "gaitt:'skip'"],
+            "unexpected keyword argument 'gaitt'",
+        ),
     ],
 )
 def test_user_mistakes_are_one_line_and_exit_2(argv, message):
