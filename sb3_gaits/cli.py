@@ -187,6 +187,16 @@ PASS_THROUGH = {
 }
 
 
+class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows every option's default, except where the help says it already or there is none."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "(default:" in text or action.default in (None, False, [], {}):
+            return text
+        return super()._get_help_string(action)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from rl_zoo3.utils import StoreDict  # rl-zoo's KEY:VALUE parser, as its --env-kwargs
 
@@ -366,19 +376,23 @@ def build_parser() -> argparse.ArgumentParser:
         "run again. Arguments after -- go to sb3_gaits.train.",
     )
     sweep.add_argument("--gaits", nargs="+", required=True, help="gait presets")
-    sweep.add_argument("--seeds", nargs="+", type=int, default=[0])
+    sweep.add_argument("--seeds", nargs="+", type=int, default=[0], help="seeds")
     sweep.add_argument("-o", "--out", required=True, help="sweep folder")
     sweep.add_argument("-n", "--n-timesteps", type=int, required=True, help="samples per run")
-    sweep.add_argument("--speeds", type=float, nargs="+", default=[0.5, 1.0])
-    sweep.add_argument("--episodes", type=int, default=2)
-    sweep.add_argument("--steps", type=int, default=400)
-    sweep.add_argument("--cpus-per-run", type=float, default=2.0)
+    sweep.add_argument(
+        "--speeds", type=float, nargs="+", default=[0.5, 1.0], help="evaluation speeds, m/s"
+    )
+    sweep.add_argument("--episodes", type=int, default=2, help="evaluation episodes per speed")
+    sweep.add_argument("--steps", type=int, default=400, help="evaluation episode length")
+    sweep.add_argument("--cpus-per-run", type=float, default=2.0, help="Ray CPUs per run")
     sweep.set_defaults(handler=_sweep)
 
     for name, module in PASS_THROUGH.items():
         commands.add_parser(
             name, help=f"rl-zoo3's {name.replace('-', '_')} ({module})", add_help=False
         )
+    for command in commands.choices.values():
+        command.formatter_class = _DefaultsFormatter
     return parser
 
 

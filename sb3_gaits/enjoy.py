@@ -16,6 +16,7 @@ from sb3_gaits.zoo import (
     TRAINED_AGENTS,
     expand_gait_option,
     print_package_help,
+    require_known_env,
     require_trained_agent,
     run_zoo,
     user_error,
@@ -43,6 +44,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         argv = expand_gait_option(argv)
     except ValueError as err:
         user_error("sb3_gaits.enjoy", str(err))
+    require_known_env(argv, "sb3_gaits.enjoy")
     argv = with_defaults(
         argv,
         [

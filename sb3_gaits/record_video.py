@@ -21,6 +21,7 @@ from sb3_gaits.zoo import (
     TRAINED_AGENTS,
     expand_gait_option,
     print_package_help,
+    require_known_env,
     require_trained_agent,
     run_zoo,
     user_error,
@@ -49,6 +50,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         argv = expand_gait_option(argv)
     except ValueError as err:
         user_error("sb3_gaits.record_video", str(err))
+    require_known_env(argv, "sb3_gaits.record_video")
     argv = with_defaults(
         argv,
         [

@@ -30,6 +30,7 @@ from sb3_gaits.zoo import (
     extract_vec_env_options,
     has_flag,
     print_package_help,
+    require_known_env,
     run_zoo,
     use_vec_env,
     user_error,
@@ -66,6 +67,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         argv, vec_env, ray_kwargs = extract_vec_env_options(argv)
     except ValueError as err:  # an unknown gait, a malformed Ray flag
         user_error("sb3_gaits.train", str(err))
+    require_known_env(argv, "sb3_gaits.train")
     if not CONF_FILE.is_file() and not has_flag(argv, "-conf", "--conf-file"):
         # zoo_configs/ sits beside the package in a source checkout (pip install -e .).
         raise SystemExit(

@@ -264,6 +264,18 @@ def option_value(argv: Sequence[str], *flags: str) -> str | None:
     return None
 
 
+def require_known_env(argv: Sequence[str], prog: str) -> None:
+    """Stop with a sentence when ``--env`` names no registered env, listing the package's."""
+    import gymnasium as gym
+
+    from sb3_gaits.registration import ENV_IDS, register_envs
+
+    register_envs()
+    env_id = option_value(argv, "--env")
+    if env_id is not None and env_id not in gym.registry:
+        user_error(prog, f"unknown env {env_id!r}; the sb3-gaits envs are {', '.join(ENV_IDS)}")
+
+
 def require_trained_agent(argv: Sequence[str], prog: str) -> None:
     """Stop with a sentence (not rl-zoo's traceback) when the agents folder of ``argv`` has no
     run of its env: say which agents ship and how to train the one asked for."""

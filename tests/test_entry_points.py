@@ -714,6 +714,8 @@ def test_transitions_command_measures_every_switch(trained, capsys):
     [
         (["train", "--gait", "skipping"], "unknown gait 'skipping'; valid gaits are gallop, hop"),
         (["enjoy", "--gait", "skipping"], "unknown gait 'skipping'"),
+        (["train", "--env", "CassieFoo-v0"], "unknown env 'CassieFoo-v0'; the sb3-gaits envs"),
+        (["enjoy", "--env", "CassieFoo-v0"], "unknown env 'CassieFoo-v0'"),
         (["train", "--gait", "walk", "--envs-per-actor", "two"], "takes a whole number"),
         (
             ["enjoy", "--gait", "skip", "--no-render"],
@@ -753,3 +755,19 @@ def test_help_shows_the_package_flags_before_rl_zoos(command):
     assert "usage:" in zoo and "usage:" not in ours
     if command == "train":
         assert "actor-workers" in ours and "--envs-per-actor" in ours
+
+
+def test_every_subcommand_help_shows_its_defaults(capsys):
+    from sb3_gaits.cli import build_parser
+
+    commands = build_parser()._subparsers._group_actions[0].choices
+    for name, parser in commands.items():
+        text = " ".join(parser.format_help().split())
+        with_defaults = [
+            a
+            for a in parser._actions
+            if a.help and a.default not in (None, False, [], {}) and a.default != "==SUPPRESS=="
+        ]
+        assert text.count("(default:") >= len(with_defaults), name
+    evaluate = " ".join(commands["evaluate"].format_help().split())
+    assert "episodes per speed (default: 5)" in evaluate and "(default: 400" in evaluate
