@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from sb3_gaits.zoo import (
     ALGO,
@@ -29,6 +30,7 @@ from sb3_gaits.zoo import (
     expand_gait_option,
     extract_vec_env_options,
     has_flag,
+    option_value,
     print_package_help,
     require_known_env,
     run_zoo,
@@ -68,6 +70,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     except ValueError as err:  # an unknown gait, a malformed Ray flag
         user_error("sb3_gaits.train", str(err))
     require_known_env(argv, "sb3_gaits.train")
+    resume = option_value(argv, "-i", "--trained-agent")
+    if resume is not None and not Path(resume).is_file():
+        user_error("sb3_gaits.train", f"-i {resume}: no such checkpoint file")
     if not CONF_FILE.is_file() and not has_flag(argv, "-conf", "--conf-file"):
         # zoo_configs/ sits beside the package in a source checkout (pip install -e .).
         raise SystemExit(

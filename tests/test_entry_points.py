@@ -716,6 +716,7 @@ def test_transitions_command_measures_every_switch(trained, capsys):
         (["enjoy", "--gait", "skipping"], "unknown gait 'skipping'"),
         (["train", "--env", "CassieFoo-v0"], "unknown env 'CassieFoo-v0'; the sb3-gaits envs"),
         (["enjoy", "--env", "CassieFoo-v0"], "unknown env 'CassieFoo-v0'"),
+        (["train", "--gait", "hop", "-i", "nope/rl_model_5_steps.zip"], "no such checkpoint"),
         (["train", "--gait", "walk", "--envs-per-actor", "two"], "takes a whole number"),
         (
             ["enjoy", "--gait", "skip", "--no-render"],
