@@ -8,18 +8,14 @@ the same agents.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Sequence
 
 from sb3_gaits.zoo import (
     ALGO,
     TRAINED_AGENTS,
-    expand_gait_option,
-    print_package_help,
-    require_known_env,
+    command_argv,
     require_trained_agent,
     run_zoo,
-    user_error,
     with_defaults,
 )
 
@@ -38,13 +34,7 @@ Defaults this package changes:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    print_package_help(argv, PACKAGE_HELP)
-    try:
-        argv = expand_gait_option(argv)
-    except ValueError as err:
-        user_error("sb3_gaits.enjoy", str(err))
-    require_known_env(argv, "sb3_gaits.enjoy")
+    argv = command_argv(argv, "sb3_gaits.enjoy", PACKAGE_HELP)
     argv = with_defaults(
         argv,
         [

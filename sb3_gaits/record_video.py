@@ -13,18 +13,14 @@ import os
 # Before anything imports mujoco (``import sb3_gaits`` does not): mujoco reads it on import.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import sys  # noqa: E402
 from collections.abc import Sequence  # noqa: E402
 
 from sb3_gaits.zoo import (
     ALGO,
     TRAINED_AGENTS,
-    expand_gait_option,
-    print_package_help,
-    require_known_env,
+    command_argv,
     require_trained_agent,
     run_zoo,
-    user_error,
     with_defaults,
 )
 
@@ -44,13 +40,7 @@ Defaults this package changes:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    print_package_help(argv, PACKAGE_HELP)
-    try:
-        argv = expand_gait_option(argv)
-    except ValueError as err:
-        user_error("sb3_gaits.record_video", str(err))
-    require_known_env(argv, "sb3_gaits.record_video")
+    argv = command_argv(argv, "sb3_gaits.record_video", PACKAGE_HELP)
     argv = with_defaults(
         argv,
         [

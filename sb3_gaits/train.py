@@ -20,19 +20,16 @@ Example::
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from sb3_gaits.zoo import (
     ALGO,
     CONF_FILE,
-    expand_gait_option,
+    command_argv,
     extract_vec_env_options,
     has_flag,
     option_value,
-    print_package_help,
-    require_known_env,
     run_zoo,
     use_vec_env,
     user_error,
@@ -62,14 +59,11 @@ Defaults this package changes:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    print_package_help(argv, PACKAGE_HELP)
+    argv = command_argv(argv, "sb3_gaits.train", PACKAGE_HELP)
     try:
-        argv = expand_gait_option(argv)
         argv, vec_env, ray_kwargs = extract_vec_env_options(argv)
-    except ValueError as err:  # an unknown gait, a malformed Ray flag
+    except ValueError as err:  # a malformed Ray flag
         user_error("sb3_gaits.train", str(err))
-    require_known_env(argv, "sb3_gaits.train")
     resume = option_value(argv, "-i", "--trained-agent")
     if resume is not None and not Path(resume).is_file():
         user_error("sb3_gaits.train", f"-i {resume}: no such checkpoint file")

@@ -295,6 +295,20 @@ def require_trained_agent(argv: Sequence[str], prog: str) -> None:
     )
 
 
+def command_argv(argv: Sequence[str] | None, prog: str, package_help: str) -> list[str]:
+    """The first steps of every wrapped rl-zoo command: ``argv`` (default ``sys.argv[1:]``)
+    with ``--help`` answered by ``package_help`` first, ``--gait`` expanded and ``--env``
+    checked; a mistake ends the command with one line (:func:`user_error`)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    print_package_help(argv, package_help)
+    try:
+        argv = expand_gait_option(argv)
+    except ValueError as err:
+        user_error(prog, str(err))
+    require_known_env(argv, prog)
+    return argv
+
+
 def expand_gait_option(argv: Sequence[str]) -> list[str]:
     """Turn ``--gait NAME`` into ``--env CassieName-v0`` (one trained-agent folder per gait)."""
     argv = list(argv)
