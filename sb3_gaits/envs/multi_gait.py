@@ -207,7 +207,9 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         gait = self.sample_gait(self.np_random)
         super().set_gait(gait)
         inner = self.env.unwrapped
-        if inner.fixed_command is None:
+        if self.family == "stand":
+            inner.set_command((0.0, 0.0))  # standing is standing still, whatever was fixed
+        elif inner.fixed_command is None:
             inner.set_command(self.sample_command(self.np_random, gait))
 
     def _on_reset(self, info: dict) -> None:
