@@ -1,0 +1,48 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 9600
+  - - callback
+    - - sb3_gaits.callbacks.GaitMonitorCallback
+  - - clip_range
+    - 0.2
+  - - ent_coef
+    - 0.0
+  - - env_kwargs
+    - foot_force_scale: 100.0
+      physics_dt: 520Hz
+      speed_error_scale: 1.25
+      weights:
+        bipedal: 1.5
+        cmd: 1.0
+  - - gae_lambda
+    - 0.95
+  - - gamma
+    - 0.99
+  - - learning_rate
+    - 0.0001
+  - - max_grad_norm
+    - 0.5
+  - - max_trajectory_length
+    - 300
+  - - mirror_coef
+    - 0.4
+  - - n_envs
+    - 2
+  - - n_epochs
+    - 4
+  - - n_steps
+    - 25000
+  - - n_timesteps
+    - 150000000.0
+  - - normalize
+    - dict(norm_obs=True, norm_reward=False)
+  - - policy
+    - PDGainLstmPolicy
+  - - policy_kwargs
+    - dict(optimizer_kwargs=dict(eps=1e-6))
+  - - target_kl
+    - 0.02
+  - - trajectories_per_batch
+    - 32
+  - - vf_coef
+    - 0.5
