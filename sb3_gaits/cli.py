@@ -197,9 +197,19 @@ class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _add_env_kwargs(parser: argparse.ArgumentParser) -> None:
     from rl_zoo3.utils import StoreDict  # rl-zoo's KEY:VALUE parser, as its --env-kwargs
 
+    parser.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        action=StoreDict,
+        default={},
+        help="env keywords replacing the agent's own, as for train (e.g. physics_dt:\"'2kHz'\")",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sb3-gaits", description="Periodic reward composition for bipedal gaits."
     )
@@ -246,13 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=int, default=0, help="first episode's seed (default: 0)")
     evaluate.add_argument("--figure", help="write the Fig. 5 force profile to this image")
     evaluate.add_argument("--json", action="store_true", help="print the rows as JSON")
-    evaluate.add_argument(
-        "--env-kwargs",
-        nargs="+",
-        action=StoreDict,
-        default={},
-        help="env keywords replacing the agent's own, as for train (e.g. physics_dt:\"'2kHz'\")",
-    )
+    _add_env_kwargs(evaluate)
     evaluate.add_argument(
         "--mirror",
         action="store_true",
@@ -285,13 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     trans.add_argument("--seed", type=int, default=0, help="first episode's seed (default: 0)")
     trans.add_argument("--json", action="store_true", help="print the table as JSON")
-    trans.add_argument(
-        "--env-kwargs",
-        nargs="+",
-        action=StoreDict,
-        default={},
-        help="env keywords replacing the agent's own, as for evaluate",
-    )
+    _add_env_kwargs(trans)
     trans.set_defaults(handler=_transitions)
 
     snap = commands.add_parser(
