@@ -29,11 +29,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch as th
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
-from sb3_gaits.policies import LstmActor, sample_gaussian
+from sb3_gaits.policies import LstmActor
 
 
 @dataclass(frozen=True)
@@ -55,6 +54,60 @@ class ObservationNormalizer:
 
 
 @dataclass
+class PackedInfos:
+    """A segment's per-step ``info`` dicts, sent as one column per key.
+
+    Pickling 25,000 dicts of small arrays took about 400 us per step between the two
+    processes, more than a quarter of a sample's cost; columns take a few. Keys found in every
+    step with the same kind (arrays of one shape and dtype, or Python scalars of one type) are
+    columns; the rest (``terminal_observation``, ``episode``, ...) stay per step in
+    ``extras``. :meth:`unpack` gives the dicts back (arrays as views of their column).
+    """
+
+    n_steps: int
+    arrays: dict[str, np.ndarray]
+    scalars: dict[str, list]
+    extras: dict[int, dict[str, Any]]
+
+    @classmethod
+    def pack(cls, infos: Sequence[dict[str, Any]]) -> PackedInfos:
+        arrays: dict[str, np.ndarray] = {}
+        scalars: dict[str, list] = {}
+        first = infos[0] if infos else {}
+        for key, value in first.items():
+            column = [info.get(key, _MISSING) for info in infos]
+            if isinstance(value, np.ndarray) and all(
+                isinstance(v, np.ndarray) and v.shape == value.shape and v.dtype == value.dtype
+                for v in column
+            ):
+                arrays[key] = np.stack(column)
+            elif type(value) in (bool, int, float) and all(type(v) is type(value) for v in column):
+                scalars[key] = column
+        columns = arrays.keys() | scalars.keys()
+        extras = {}
+        for t, info in enumerate(infos):
+            rest = {k: v for k, v in info.items() if k not in columns}
+            if rest:
+                extras[t] = rest
+        return cls(len(infos), arrays, scalars, extras)
+
+    def unpack(self) -> list[dict[str, Any]]:
+        infos = [{} for _ in range(self.n_steps)]
+        for key, column in self.arrays.items():
+            for info, value in zip(infos, column, strict=True):
+                info[key] = value
+        for key, values in self.scalars.items():
+            for info, value in zip(infos, values, strict=True):
+                info[key] = value
+        for t, rest in self.extras.items():
+            infos[t].update(rest)
+        return infos
+
+
+_MISSING = object()
+
+
+@dataclass
 class RolloutSegment:
     """One worker's share of a rollout, in time order (``n`` steps).
 
@@ -73,7 +126,7 @@ class RolloutSegment:
     rewards: np.ndarray
     dones: np.ndarray
     episode_starts: np.ndarray
-    infos: list[dict[str, Any]]
+    infos: PackedInfos
     state_steps: np.ndarray
     state_h: np.ndarray
     state_c: np.ndarray
@@ -128,31 +181,27 @@ class ActorRolloutWrapper(gym.Wrapper):
 
         if self._obs is None:
             raise RuntimeError("collect_segment before the env was reset")
-        # One intra-op thread: the per-step math is tiny and the other worker needs the core.
-        th.set_num_threads(1)
-        generator = th.Generator().manual_seed(int(seed))
+        rng = np.random.default_rng(int(seed))
         low, high = self.action_space.low, self.action_space.high
-        h = th.as_tensor(state[0], dtype=th.float32)[:, None]
-        c = th.as_tensor(state[1], dtype=th.float32)[:, None]
+        h = np.array(state[0], dtype=np.float32)
+        c = np.array(state[1], dtype=np.float32)
+        zero = np.zeros_like(h)
         obs_dim = int(np.prod(self.observation_space.shape))
         observations = np.zeros((n_steps, obs_dim), dtype=np.float32)
         raw_next = np.zeros((n_steps, obs_dim), dtype=np.float32)
         actions = np.zeros((n_steps, *self.action_space.shape), dtype=np.float32)
         log_probs, rewards = np.zeros(n_steps, np.float32), np.zeros(n_steps, np.float32)
         dones, starts = np.zeros(n_steps, bool), np.zeros(n_steps, bool)
-        states_h, states_c = np.zeros((2, n_steps, *state[0].shape), dtype=np.float32)
+        states_h, states_c = np.zeros((2, n_steps, *h.shape), dtype=np.float32)
         infos: list[dict[str, Any]] = []
         obs, start = self._obs, bool(episode_start)
         for t in range(n_steps):
             if trainer_pid is not None and t % 1000 == 999 and not _process_alive(trainer_pid):
                 raise SystemExit(f"the training process {trainer_pid} is gone")
             seen = normalizer(obs) if normalizer is not None else np.asarray(obs, np.float32)
-            states_h[t], states_c[t] = h[:, 0].numpy(), c[:, 0].numpy()
-            keep = 0.0 if start else 1.0
-            with th.no_grad():
-                mean, (h, c) = actor.step(th.as_tensor(seen)[None], (h * keep, c * keep))
-                action, log_prob = sample_gaussian(mean, actor.log_std, generator)
-            action = action[0].numpy()
+            states_h[t], states_c[t] = h, c
+            mean, (h, c) = actor.step(seen, (zero, zero) if start else (h, c))
+            action, log_probs[t] = actor.sample(mean, rng)
             obs, reward, terminated, truncated, info = self.step(np.clip(action, low, high))
             done = terminated or truncated
             # The VecEnv conventions SubprocVecEnv's workers follow.
@@ -160,7 +209,7 @@ class ActorRolloutWrapper(gym.Wrapper):
             if done:
                 info["terminal_observation"] = obs
                 obs, _ = self.reset()
-            observations[t], actions[t], log_probs[t] = seen, action, float(log_prob[0])
+            observations[t], actions[t] = seen, action
             rewards[t], dones[t], starts[t] = reward, done, start
             raw_next[t] = obs
             infos.append(info)
@@ -175,12 +224,12 @@ class ActorRolloutWrapper(gym.Wrapper):
             rewards=rewards,
             dones=dones,
             episode_starts=starts,
-            infos=infos,
+            infos=PackedInfos.pack(infos),
             state_steps=index.start,
             state_h=states_h[index.start],
             state_c=states_c[index.start],
             final_raw_observation=np.asarray(obs, np.float32),
-            final_state=(h[:, 0].numpy(), c[:, 0].numpy()),
+            final_state=(h, c),
         )
 
 

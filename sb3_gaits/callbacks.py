@@ -52,6 +52,7 @@ class GaitMonitorCallback(BaseCallback):
     def _on_training_start(self) -> None:
         n_envs = self.training_env.num_envs
         self._sums = [defaultdict(float) for _ in range(n_envs)]
+        self._reward_keys: list[list[str]] = [[] for _ in range(n_envs)]
         self._records = [GaitRecord() for _ in range(n_envs)]
         self._stretch_records = [GaitRecord() for _ in range(n_envs)]
         self._stretch_keys = [None] * n_envs
@@ -63,9 +64,10 @@ class GaitMonitorCallback(BaseCallback):
         infos, dones = self.locals["infos"], self.locals["dones"]
         for i, (info, done) in enumerate(zip(infos, dones, strict=True)):
             sums = self._sums[i]
-            for key, value in info.items():
-                if key.startswith("reward_"):
-                    sums[key] += value
+            if not sums:  # an episode's first step names its reward terms
+                self._reward_keys[i] = [k for k in info if k.startswith("reward_")]
+            for key in self._reward_keys[i]:
+                sums[key] += info.get(key, 0.0)
             if "phi" in info and "foot_contact" in info:
                 self._records[i].add(info)
                 if "gait_family" in info:

@@ -23,6 +23,7 @@ Used by the TensorBoard callback on training episodes and by ``sb3-gaits evaluat
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -73,13 +74,15 @@ class GaitRecord:
 
     def add(self, info: dict) -> None:
         """Record one step from a gait env's ``info``."""
+        # Through .tolist() and math: the training callback records every step, and per-element
+        # numpy calls cost several times more than the values they produce.
         self.phi.append(float(info["phi"]))
-        self.contact.append(tuple(bool(c) for c in info["foot_contact"]))
-        self.expected_stance.append(tuple(bool(s) for s in info["expected_stance"]))
-        self.velocity.append((float(info["pelvis_velocity"][0]), float(info["pelvis_velocity"][1])))
-        self.command.append((float(info["command"][0]), float(info["command"][1])))
-        force = np.linalg.norm(info["foot_force"], axis=-1)
-        self.foot_force.append((float(force[0]), float(force[1])))
+        self.contact.append(tuple(np.asarray(info["foot_contact"], dtype=bool).tolist()))
+        self.expected_stance.append(tuple(np.asarray(info["expected_stance"], dtype=bool).tolist()))
+        self.velocity.append(tuple(np.asarray(info["pelvis_velocity"], dtype=float)[:2].tolist()))
+        self.command.append(tuple(np.asarray(info["command"], dtype=float)[:2].tolist()))
+        left, right = np.asarray(info["foot_force"], dtype=float).tolist()
+        self.foot_force.append((math.hypot(*left), math.hypot(*right)))
         self.fell = self.fell or bool(info.get("fell") or info.get("physics_error"))
 
     def __len__(self) -> int:

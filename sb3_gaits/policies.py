@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import copy
 import math
 from typing import Any
 
+import numpy as np
 import torch as th
 from gymnasium import spaces
 from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
 from sb3_contrib.common.recurrent.type_aliases import RNNStates
+from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
@@ -250,25 +251,98 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
         return math.exp(float(self.log_std.detach().mean()))
 
 
-class LstmActor(nn.Module):
-    """The actor half of a :class:`PDGainLstmPolicy`, copied: features, LSTM, head and the
-    fixed log std. Rollout workers step it next to their env.
+#: Activations a copied actor's ``net_arch`` layers may use, as numpy functions.
+_NUMPY_ACTIVATIONS = {nn.Tanh: np.tanh, nn.ReLU: lambda x: np.maximum(x, 0.0), nn.Identity: None}
+
+
+class LstmActor:
+    """The actor half of a :class:`PDGainLstmPolicy`, copied into numpy (float32): LSTM, head
+    and the fixed log std. Rollout workers step it next to their env, one observation at a
+    time.
+
+    Why numpy: a step is two LSTM cells of width 128 and a linear head, a few microseconds of
+    arithmetic; torch's per-call overhead made it cost about 430 us per step on one thread,
+    these dozen numpy calls about 60 (BENCHMARKS.md, "Where a sample's time goes"). The
+    results equal the torch actor's to float32 rounding (tested).
 
     :param policy: the policy whose actor is copied (its weights at this moment).
     """
 
     def __init__(self, policy: PDGainLstmPolicy):
-        super().__init__()
-        self.features_extractor = copy.deepcopy(policy.pi_features_extractor)
-        self.lstm = copy.deepcopy(policy.lstm_actor)
-        self.policy_net = copy.deepcopy(policy.mlp_extractor.policy_net)
-        self.action_net = copy.deepcopy(policy.action_net)
-        self.register_buffer("log_std", policy.log_std.detach().clone())
-        self.requires_grad_(False)
+        if not isinstance(policy.pi_features_extractor, FlattenExtractor):
+            raise ValueError(
+                "LstmActor copies actors with the flatten features extractor only, got "
+                f"{type(policy.pi_features_extractor).__name__}"
+            )
+        lstm = policy.lstm_actor
+        self.hidden_size, self.num_layers = lstm.hidden_size, lstm.num_layers
+
+        def array(t: th.Tensor) -> np.ndarray:  # a copy: .numpy() shares the tensor's memory
+            return np.array(t.detach().cpu().numpy(), dtype=np.float32, order="C", copy=True)
+
+        # Per layer one matrix over [input, h] (gates i, f, g, o as torch orders them) and
+        # one bias, so a cell is one matrix-vector product.
+        self.layers = [
+            (
+                array(
+                    th.cat(
+                        [getattr(lstm, f"weight_ih_l{k}"), getattr(lstm, f"weight_hh_l{k}")], 1
+                    ).T
+                ),
+                array(getattr(lstm, f"bias_ih_l{k}") + getattr(lstm, f"bias_hh_l{k}")),
+            )
+            for k in range(lstm.num_layers)
+        ]
+        # tanh(scale * z) * scale + scale gives sigmoid(z) where scale is 0.5 (i, f, o) and
+        # tanh(z) where it is 1 and the offset 0 (g): one tanh for all four gates.
+        n = self.hidden_size
+        self._gate_scale = np.full(4 * n, 0.5, dtype=np.float32)
+        self._gate_scale[2 * n : 3 * n] = 1.0
+        self._gate_offset = np.full(4 * n, 0.5, dtype=np.float32)
+        self._gate_offset[2 * n : 3 * n] = 0.0
+        self.policy_net = []
+        for module in policy.mlp_extractor.policy_net:
+            if isinstance(module, nn.Linear):
+                self.policy_net.append((array(module.weight.T), array(module.bias)))
+            elif type(module) in _NUMPY_ACTIVATIONS:
+                if _NUMPY_ACTIVATIONS[type(module)] is not None:
+                    self.policy_net.append(_NUMPY_ACTIVATIONS[type(module)])
+            else:
+                raise ValueError(
+                    f"LstmActor cannot copy a {type(module).__name__} layer of net_arch "
+                    f"(it copies Linear, {', '.join(a.__name__ for a in _NUMPY_ACTIVATIONS)})"
+                )
+        self.head = (array(policy.action_net.weight.T), array(policy.action_net.bias))
+        self.log_std = array(policy.log_std)
+        self._std = np.exp(self.log_std)
+        self._log_norm = float(np.sum(self.log_std) + 0.5 * np.log(2 * np.pi) * self.log_std.size)
 
     def step(
-        self, obs: th.Tensor, lstm_state: tuple[th.Tensor, th.Tensor]
-    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
-        """Mean actions (batch, act_dim) and the next state (as ``PDGainLstmPolicy.actor_step``)."""
-        output, state = lstm_cell_step(self.lstm, self.features_extractor(obs), lstm_state)
-        return self.action_net(self.policy_net(output)), state
+        self, obs: np.ndarray, state: tuple[np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """Mean action (act_dim,) and the next (h, c), each (layers, hidden), for one
+        observation (obs_dim,)."""
+        n = self.hidden_size
+        x = np.asarray(obs, dtype=np.float32).ravel()
+        h_next = np.empty((self.num_layers, n), dtype=np.float32)
+        c_next = np.empty_like(h_next)
+        for k, (weight, bias) in enumerate(self.layers):
+            gates = np.concatenate([x, state[0][k]]) @ weight
+            gates += bias
+            gates *= self._gate_scale
+            np.tanh(gates, out=gates)
+            gates *= self._gate_scale
+            gates += self._gate_offset
+            c = gates[n : 2 * n] * state[1][k]
+            c += gates[:n] * gates[2 * n : 3 * n]
+            h_next[k] = gates[3 * n :] * np.tanh(c)
+            c_next[k] = c
+            x = h_next[k]
+        for layer in self.policy_net:
+            x = layer(x) if callable(layer) else x @ layer[0] + layer[1]
+        return x @ self.head[0] + self.head[1], (h_next, c_next)
+
+    def sample(self, mean: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+        """An action drawn around ``mean`` with the fixed std, and its log-probability."""
+        noise = rng.standard_normal(mean.shape, dtype=np.float32)
+        return mean + self._std * noise, -(0.5 * float(noise @ noise) + self._log_norm)

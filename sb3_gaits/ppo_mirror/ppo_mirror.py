@@ -378,8 +378,9 @@ class MirrorRecurrentPPO(RecurrentPPO):
                 vec_normalize.obs_rms.update(next_obs.reshape(-1, next_obs.shape[-1]))
             next_obs = normalizer(next_obs)
         truncations: list[tuple[int, int, np.ndarray]] = []
+        infos_by_env = [segment.infos.unpack() for segment in segments]
         for step in range(n_rollout_steps):
-            infos = [segment.infos[step] for segment in segments]
+            infos = [env_infos[step] for env_infos in infos_by_env]
             step_dones = dones[step]
             for i in np.flatnonzero(step_dones):
                 if normalizer is not None:  # as VecNormalize hands them to callbacks

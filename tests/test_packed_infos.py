@@ -1,0 +1,46 @@
+"""Per-step infos sent from the env workers as columns (no simulator needed)."""
+
+import pickle
+
+import numpy as np
+
+from sb3_gaits.actor_workers import PackedInfos
+
+
+def step_info(t: int) -> dict:
+    info = {
+        "foot_force": np.full((2, 3), float(t)),
+        "foot_contact": np.array([t % 2 == 0, True]),
+        "reward_x_speed": 0.5 * t,
+        "fell": t == 3,
+        "phase": t,  # an int column
+        "TimeLimit.truncated": False,
+    }
+    if t == 3:  # an episode end: keys only some steps have
+        info["terminal_observation"] = np.arange(4.0)
+        info["episode"] = {"r": 1.5, "l": 4, "t": 0.1}
+    if t == 5:
+        info["reward_x_speed"] = np.float64(2.5)  # not the column's type: stays per step
+        info["foot_force"] = np.zeros(3)  # another shape
+    return info
+
+
+def test_unpack_gives_back_every_step_and_value():
+    infos = [step_info(t) for t in range(7)]
+    packed = pickle.loads(pickle.dumps(PackedInfos.pack(infos)))
+    assert "terminal_observation" not in packed.arrays and 3 in packed.extras
+    assert "fell" in packed.scalars and "foot_contact" in packed.arrays
+    back = packed.unpack()
+    assert len(back) == len(infos)
+    for original, restored in zip(infos, back, strict=True):
+        assert original.keys() == restored.keys()
+        for key, value in original.items():
+            if isinstance(value, np.ndarray):
+                np.testing.assert_array_equal(restored[key], value)
+                assert restored[key].dtype == value.dtype
+            else:
+                assert restored[key] == value and type(restored[key]) is type(value)
+
+
+def test_an_empty_segment_packs():
+    assert PackedInfos.pack([]).unpack() == []
