@@ -332,8 +332,9 @@ def profile_iteration(env_id: str, n_steps: int | None, physics_dt: str | None) 
 
 def zoo_rate(env_id: str, physics_dt: str, n_steps: int | None = None) -> float:
     """Samples/s of one training iteration (rollout and update) at the zoo config, timed from
-    the start of ``learn`` to its end. Uses only what the package has had since the zoo config
-    and ``ActorWorkerVecEnv`` came in, so that it also runs against older trees."""
+    the start of ``learn`` to its end, after the env workers have stepped a few times. Uses
+    only what the package has had since the zoo config and ``ActorWorkerVecEnv`` came in, so
+    that it also runs against older trees."""
     hyper, env_kwargs, callback_classes = zoo_setup(env_id)
     env_kwargs.update(ENV_KWARGS, physics_dt=physics_dt)
     if n_steps is not None:
@@ -347,6 +348,14 @@ def zoo_rate(env_id: str, physics_dt: str, n_steps: int | None = None) -> float:
     model = MirrorRecurrentPPO(env=venv, seed=0, **hyper)
     samples = model.n_steps * venv.num_envs
     callbacks = CallbackList([cls() for cls in callback_classes])
+    # A few steps in the workers first: their first segment imports the training stack there
+    # (seconds), which a long run pays once.
+    venv.reset()
+    layers, hidden = model.policy.lstm_actor.num_layers, model.policy.lstm_actor.hidden_size
+    zero = np.zeros((layers, venv.num_envs, hidden), np.float32)
+    venv.venv.collect_segments(
+        model.policy.actor_copy(), None, 10, (zero, zero), [True] * venv.num_envs, [0, 1], 300
+    )
     start = time.perf_counter()
     model.learn(samples, callback=callbacks)
     elapsed = time.perf_counter() - start
@@ -384,7 +393,7 @@ def against_tree(
             rates[name].append(float(out.strip().splitlines()[-1].split()[-2]))
             print(f"  {name}: {rates[name][-1]:.1f} samples/s", flush=True)
     base = float(np.median(rates[runs[0][0]]))
-    print(f"{env_id} at the zoo config, one iteration each, median of {repeats}:")
+    print(f"{env_id} at the zoo config, one iteration each (warm workers), median of {repeats}:")
     for name, values in rates.items():
         median = float(np.median(values))
         listed = ", ".join(f"{v:.0f}" for v in values)

@@ -9,6 +9,7 @@ foot over the cycle beside E[C_frc].
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -83,18 +84,30 @@ def find_vecnormalize(agent: Path, env_id: str) -> Path | None:
 
 def training_env_kwargs(agent: Path, env_id: str) -> dict:
     """The env keyword arguments ``agent`` was trained with, from the rl-zoo files beside it
-    (``config.yml``'s ``env_kwargs``, then ``args.yml``'s ``--env-kwargs`` on top); ``{}``
-    when there are none."""
-    from sb3_gaits.zoo import read_zoo_yaml
+    (``config.yml``'s ``env_kwargs``, then ``args.yml``'s ``--env-kwargs`` on top, then the
+    ``schedule``'s stages up to the checkpoint's sample count, or all of them for a final
+    model); ``{}`` when there are none."""
+    from sb3_gaits.schedule import Schedule
+    from sb3_gaits.zoo import checkpoint_sample_count, read_zoo_yaml
 
     kwargs: dict = {}
+    schedule = None
     for folder in (agent.parent / env_id, agent.parent):
         for name in ("config.yml", "args.yml"):
             path = folder / name
             if path.is_file():
-                kwargs.update(read_zoo_yaml(path).get("env_kwargs") or {})
-        if kwargs:
+                saved = read_zoo_yaml(path)
+                kwargs.update(saved.get("env_kwargs") or {})
+                if saved.get("schedule"):
+                    schedule = Schedule.from_config(saved["schedule"])
+        if kwargs or schedule:
             break
+    if schedule is not None:
+        # A checkpoint runs with the stage it was saved in, a final model with the last.
+        if re.fullmatch(r"rl_model_\d+_steps", agent.stem):
+            kwargs = schedule.values_at(checkpoint_sample_count(agent), kwargs, {})[0]
+        else:
+            kwargs = schedule.final_env_kwargs(kwargs)
     return kwargs
 
 

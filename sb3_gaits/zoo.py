@@ -47,12 +47,23 @@ def checkpoint_stats_path(agent: str | Path) -> Path:
     )
 
 
+def checkpoint_sample_count(path: str | Path) -> int:
+    """The sample count in a checkpoint's name ``rl_model_<N>_steps.zip``; 0 for other names
+    (a final model or a warm start's ``rl_model_0_steps.zip``)."""
+    import re
+
+    match = re.fullmatch(r"rl_model_(\d+)_steps", Path(path).stem)
+    return int(match[1]) if match else 0
+
+
 def _experiment_manager_class():
+    import gymnasium as gym
     from rl_zoo3.exp_manager import ExperimentManager
-    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
     from sb3_gaits.ray_vec_env import RayVecEnv  # imports without Ray; Ray loads on use
+    from sb3_gaits.schedule import RebuildableEnv, ScheduleCallback, read_schedule
 
     class GaitExperimentManager(ExperimentManager):
         """rl-zoo's experiment manager with resumable checkpoints: every checkpoint saves the
@@ -78,9 +89,40 @@ def _experiment_manager_class():
                 hyperparams["env_kwargs"] = saved["env_kwargs"] = merged
                 if self._eval_env_kwargs_args is None:
                     self.eval_env_kwargs = merged
+            # The schedule stays in the saved config.yml; the algorithm does not take it.
+            self.schedule = read_schedule(hyperparams)
+            if self.schedule is not None:
+                env_id = self.env_name.gym_id
+                self.schedule_base_env_kwargs = dict(hyperparams.get("env_kwargs", cli_kwargs))
+                self.schedule.check_env_kwargs(
+                    self.schedule_base_env_kwargs,
+                    lambda kwargs: gym.make(env_id, **kwargs).close(),
+                )
+                # Build the envs as the stage in force where training starts wants them.
+                start = checkpoint_sample_count(self.trained_agent) if self.trained_agent else 0
+                at_start = self.schedule.values_at(start, self.schedule_base_env_kwargs, {})[0]
+                hyperparams["env_kwargs"] = at_start
+                if self._eval_env_kwargs_args is None:
+                    self.eval_env_kwargs = at_start
             return hyperparams, saved
 
         def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False):
+            if getattr(self, "schedule", None) is None:
+                return self._create_envs(n_envs, eval_env, no_log)
+            # A schedule rebuilds the envs under their Monitor (RebuildableEnv right above it).
+            user_wrapper = self.env_wrapper
+
+            def wrap(env):
+                env = RebuildableEnv(env)
+                return user_wrapper(env) if user_wrapper is not None else env
+
+            self.env_wrapper = wrap
+            try:
+                return self._create_envs(n_envs, eval_env, no_log)
+            finally:
+                self.env_wrapper = user_wrapper
+
+        def _create_envs(self, n_envs: int, eval_env: bool, no_log: bool):
             # The eval env steps only between rollouts: on Ray it would hold an actor's CPU
             # for nothing, and on a small machine keep the training actors from being placed
             # (the cause of the old `--vec-env ray` hang). It runs in this process instead.
@@ -98,6 +140,17 @@ def _experiment_manager_class():
             for callback in self.callbacks:
                 if isinstance(callback, CheckpointCallback):
                     callback.save_vecnormalize = True
+            if getattr(self, "schedule", None) is not None:
+                eval_envs = [c.eval_env for c in self.callbacks if isinstance(c, EvalCallback)]
+                self.callbacks.append(
+                    ScheduleCallback(
+                        self.schedule,
+                        self.schedule_base_env_kwargs,
+                        eval_envs,
+                        built_with=self.env_kwargs,
+                        seed=self.seed or 0,
+                    )
+                )
 
         def _load_pretrained_agent(self, hyperparams, env):
             try:
@@ -326,6 +379,7 @@ def run_zoo(module: str, argv: Sequence[str], prog: str) -> None:
     import runpy
 
     import sb3_gaits  # noqa: F401  (registers the envs in this process)
+    from sb3_gaits.schedule import ScheduleError
 
     install_algorithm()
     saved = sys.argv
@@ -338,5 +392,7 @@ def run_zoo(module: str, argv: Sequence[str], prog: str) -> None:
         if "unexpected keyword argument" not in str(err):
             raise
         user_error(prog, f"{err} (check --env-kwargs and --hyperparams)")
+    except ScheduleError as err:  # found before training started: nothing was written
+        user_error(prog, str(err))
     finally:
         sys.argv = saved

@@ -37,7 +37,19 @@ CassieGait-v0: &paper
     # (BENCHMARKS.md, "Physics presets"). physics_dt:"'2kHz'" is the paper's setting.
     physics_dt: 520Hz
 
-CassieMultiGait-v0: *paper
+CassieMultiGait-v0:
+  <<: *paper
+  # The multi-gait run's recipe (docs/training/multi-gait.md): it starts from the shipped walk
+  # agent (sb3-gaits warm-start CKPT DEST --gait multi, then -i DEST/rl_model_0_steps.zip).
+  schedule:
+    - from: 0
+      why: >-
+        the hop run's final weights (R_cmd 1.0, E[R_bipedal] 1.5): with the walk's R_cmd 3.0
+        the gait terms would weigh too little for the policy to leave its walk; the walk's
+        last speed kernel (1.25 m/s)
+      env_kwargs:
+        speed_error_scale: 1.25
+        weights: {cmd: 1.0, bipedal: 1.5}
 CassieStand-v0: *paper
 CassieWalk-v0: *paper
 CassieRun-v0: *paper
