@@ -3,6 +3,7 @@
 import os
 
 import gymnasium as gym
+import numpy as np
 import pytest
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
@@ -233,3 +234,30 @@ def test_train_rejects_a_bad_schedule_before_training(tmp_path, capsys):
     assert not (tmp_path / "logs" / "ppo_lstm").exists() or not any(
         (tmp_path / "logs" / "ppo_lstm").rglob("*.zip")
     )
+
+
+@pytest.mark.parametrize(
+    "history, env_id, samples",
+    [
+        ("walk_history.yml", "CassieWalk-v0", 108_000_000),
+        ("hop_history.yml", "CassieHop-v0", 60_750_000),
+    ],
+)
+def test_a_shipped_agents_history_ends_in_the_settings_it_shipped_with(history, env_id, samples):
+    from sb3_gaits.zoo import REPO_ROOT, read_zoo_yaml
+
+    entry = read_zoo_yaml(REPO_ROOT / "zoo_configs" / history)[env_id]
+    schedule = Schedule.from_config(entry["schedule"])
+    env_kwargs, hyper = schedule.values_at(samples, entry.get("env_kwargs") or {}, {})
+    shipped = read_zoo_yaml(
+        REPO_ROOT / "trained_agents" / "ppo_lstm" / f"{env_id}_1" / env_id / "config.yml"
+    )
+    expected = shipped["env_kwargs"]
+    assert env_kwargs.keys() == expected.keys()
+    for key, value in expected.items():
+        np.testing.assert_equal(
+            np.asarray(env_kwargs[key], dtype=object), np.asarray(value, dtype=object), key
+        )
+    assert hyper["learning_rate"] == shipped["learning_rate"]
+    if os.environ.get("MENAGERIE_ROOT"):  # every stage builds
+        schedule.check_env_kwargs({}, lambda kwargs: gym.make(env_id, **kwargs).close())
