@@ -50,7 +50,7 @@
   - - optimize_hyperparameters
     - false
   - - progress
-    - true
+    - false
   - - pruner
     - median
   - - sampler
@@ -60,7 +60,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2144168451
+    - 3806143668
   - - storage
     - null
   - - study_name
@@ -70,7 +70,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/multi_start/rl_model_0_steps.zip
+    - training_runs/multi/rl_model_1500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -3,6 +3,7 @@
     - 9600
   - - callback
     - - sb3_gaits.callbacks.GaitMonitorCallback
+      - sb3_gaits.callbacks.TrainingProgressCallback
   - - clip_range
     - 0.2
   - - ent_coef
