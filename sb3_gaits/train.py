@@ -68,10 +68,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     if resume is not None and not Path(resume).is_file():
         user_error("sb3_gaits.train", f"-i {resume}: no such checkpoint file")
     if not CONF_FILE.is_file() and not has_flag(argv, "-conf", "--conf-file"):
-        # zoo_configs/ sits beside the package in a source checkout (pip install -e .).
+        # Package data: missing only from a broken install.
         raise SystemExit(
-            f"sb3_gaits.train: the default conf file {CONF_FILE} is missing (install sb3-gaits "
-            "from a source checkout with pip install -e ., or pass --conf-file)"
+            f"sb3_gaits.train: the default conf file {CONF_FILE} is missing (reinstall "
+            "sb3-gaits, or pass --conf-file)"
         )
     use_vec_env(vec_env, ray_kwargs)
     argv = with_defaults(

@@ -7,6 +7,7 @@ rl-zoo3's own ``train``, ``enjoy`` or ``record_video`` unchanged.
 
 from __future__ import annotations
 
+import importlib.resources
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,7 +16,10 @@ from typing import NoReturn
 #: The rl-zoo algorithm name our MirrorRecurrentPPO takes over.
 ALGO = "ppo_lstm"
 REPO_ROOT = Path(__file__).resolve().parents[1]
-CONF_FILE = REPO_ROOT / "zoo_configs" / f"{ALGO}.yml"
+#: The package's zoo configs (package data, so that a plain ``pip install .`` can train; the
+#: source checkout's top-level ``zoo_configs`` links to them).
+ZOO_CONFIGS = Path(str(importlib.resources.files("sb3_gaits") / "zoo_configs"))
+CONF_FILE = ZOO_CONFIGS / f"{ALGO}.yml"
 #: Where the shipped agents live, in rl-zoo's trained-agents layout.
 TRAINED_AGENTS = REPO_ROOT / "trained_agents"
 

@@ -630,7 +630,19 @@ def test_physics_presets_set_timestep_integrator_and_a_whole_action(
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.zeros(30))
     assert info["dt"] == pytest.approx(0.025)  # the policy runs at 40 Hz whatever the physics
+    assert cassie.dt == info["dt"]
     assert not info["physics_error"]
+
+
+def test_dt_is_the_current_policy_step_under_rate_jitter():
+    env = gym.make("CassieWalk-v0", physics_dt="1kHz")
+    seen = set()
+    for seed in range(6):
+        env.reset(seed=seed)
+        _, _, _, _, info = env.step(np.zeros(30))
+        assert env.unwrapped.dt == info["dt"]
+        seen.add(round(info["dt"], 6))
+    assert len(seen) > 1 and all(0.0225 <= dt <= 0.0275 for dt in seen)  # 40 Hz +- 10%
 
 
 def test_a_physics_preset_object_and_a_bad_name():

@@ -244,9 +244,9 @@ def test_train_rejects_a_bad_schedule_before_training(tmp_path, capsys):
     ],
 )
 def test_a_shipped_agents_history_ends_in_the_settings_it_shipped_with(history, env_id, samples):
-    from sb3_gaits.zoo import REPO_ROOT, read_zoo_yaml
+    from sb3_gaits.zoo import REPO_ROOT, ZOO_CONFIGS, read_zoo_yaml
 
-    entry = read_zoo_yaml(REPO_ROOT / "zoo_configs" / history)[env_id]
+    entry = read_zoo_yaml(ZOO_CONFIGS / history)[env_id]
     schedule = Schedule.from_config(entry["schedule"])
     env_kwargs, hyper = schedule.values_at(samples, entry.get("env_kwargs") or {}, {})
     shipped = read_zoo_yaml(

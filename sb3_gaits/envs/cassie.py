@@ -230,7 +230,9 @@ class CassieEnv(gym.Env):
     ``pelvis_orientation`` (4,); ``target_orientation`` (4,) (straight ahead);
     ``pelvis_angular_velocity`` (3,); ``pelvis_acceleration`` (3,), world, finite difference
     over the step (no gravity); ``motor_torque`` (10,) motor-side torque, N*m; ``action`` and
-    ``previous_action``; ``command`` (2,); ``dt`` the simulated seconds of the step.
+    ``previous_action``; ``command`` (2,); ``dt`` the simulated seconds of the step (also
+    ``env.unwrapped.dt``, as in Gymnasium's MuJoCo envs: ``frame_skip`` physics steps, the
+    policy rate being jittered per episode under randomization).
 
     ## Episode end
 
@@ -491,7 +493,7 @@ class CassieEnv(gym.Env):
         # squared norms are finite unless something slipped past it.
         qpos, qvel = d.qpos, d.qvel
         physics_error = bool(self._warnings.sum()) or not math.isfinite(qpos @ qpos + qvel @ qvel)
-        dt = self.frame_skip * self.model.opt.timestep
+        dt = self.dt
         if physics_error:
             acceleration = np.zeros(3)
             fell = False
@@ -506,6 +508,11 @@ class CassieEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), 0.0, fell or physics_error, False, info
+
+    @property
+    def dt(self) -> float:
+        """Simulated seconds of the current policy step (``frame_skip`` physics steps)."""
+        return self.frame_skip * self.model.opt.timestep
 
     def _simulate(self, nstep: int) -> None:
         """``mj_step(nstep)``, with MuJoCo's sensors evaluated only in the last physics step.
