@@ -88,6 +88,38 @@ def _transitions(args: argparse.Namespace) -> int:
     return 0 if result.met() else 1
 
 
+def _robustness(args: argparse.Namespace) -> int:
+    from sb3_gaits.robustness import run_robustness, save_robustness_figure
+
+    def progress(row):
+        print(
+            f"{row['scenario']}: {row['episodes']} episodes, no fall in {row['survival']:.2f}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    try:
+        result = run_robustness(
+            args.agent,
+            env_id=args.env,
+            gait=args.gait,
+            scenarios=args.scenarios,
+            episodes=args.episodes,
+            speed=args.speed,
+            seconds=args.seconds,
+            seed=args.seed,
+            env_kwargs=args.env_kwargs,
+            progress=progress,
+        )
+    except ValueError as err:
+        print(f"sb3-gaits robustness: {err}", file=sys.stderr)
+        return 2
+    if args.figure:
+        print(f"wrote {save_robustness_figure(result, args.figure)}", file=sys.stderr)
+    print(result.to_json() if args.json else result.table())
+    return 0
+
+
 def _snapshot(args: argparse.Namespace) -> int:
     from sb3_gaits.snapshot import snapshot
 
@@ -291,6 +323,30 @@ def build_parser() -> argparse.ArgumentParser:
     trans.add_argument("--json", action="store_true", help="print the table as JSON")
     _add_env_kwargs(trans)
     trans.set_defaults(handler=_transitions)
+
+    robust = commands.add_parser(
+        "robustness",
+        help="measure how an agent holds up to pushes, friction, slopes and payload",
+        description="Run each scenario's episodes (randomization on, deterministic actions, "
+        "one forward command) and print per scenario the share of episodes without a fall "
+        "with its 95%% interval, the mean |vx error| and contact agreement; for pushes also "
+        "the largest impulse survived in every episode, per direction. Scenarios: "
+        "sb3_gaits.robustness.SCENARIOS.",
+    )
+    robust.add_argument("agent", help="model .zip, or an rl-zoo run folder holding one")
+    robust.add_argument("--env", help="env id (default: the agent file's name)")
+    robust.add_argument("--gait", help="the gait to command (multi-gait agents)")
+    robust.add_argument("--scenarios", nargs="+", help="scenario names (default: all)")
+    robust.add_argument("--episodes", type=int, default=8, help="episodes per scenario")
+    robust.add_argument(
+        "--speed", type=float, help="commanded vx, m/s (default: from the gait's bar speeds)"
+    )
+    robust.add_argument("--seconds", type=float, default=8.0, help="episode length, s")
+    robust.add_argument("--seed", type=int, default=0, help="first episode's seed")
+    robust.add_argument("--figure", help="write survival against push size and per scenario")
+    robust.add_argument("--json", action="store_true", help="print the rows as JSON")
+    _add_env_kwargs(robust)
+    robust.set_defaults(handler=_robustness)
 
     snap = commands.add_parser(
         "snapshot",

@@ -657,3 +657,48 @@ def test_a_physics_preset_object_and_a_bad_name():
         gym.make("CassieWalk-v0", physics_dt="500Hz")
     with pytest.raises(ValueError, match="valid integrators are euler, rk4, implicit"):
         PhysicsPreset(0.002, "implicitfst")
+
+
+def test_a_push_delivers_the_impulse_it_names():
+    # Weightless and off the ground: the robot's momentum changes by the push alone (PD torques,
+    # the closed loops and joint damping are internal forces).
+    env = gym.make("CassieWalk-v0", physics_dt="1kHz", dynamics_randomization=False)
+    cassie = env.unwrapped
+    env.reset(seed=0)
+    cassie.model.opt.gravity[:] = 0.0
+    cassie.data.qpos[2] += 1.0
+    mujoco.mj_forward(cassie.model, cassie.data)
+    mass = cassie.model.body_subtreemass[1]
+
+    def momentum():  # of the state now (mj_step leaves derived quantities a step behind)
+        mujoco.mj_forward(cassie.model, cassie.data)
+        mujoco.mj_subtreeVel(cassie.model, cassie.data)
+        return mass * cassie.data.subtree_linvel[1].copy()
+
+    before = momentum()
+    impulse = np.array([20.0, -10.0, 5.0])
+    cassie.apply_impulse(impulse)
+    env.step(np.zeros(30))
+    np.testing.assert_allclose(momentum() - before, impulse, atol=0.05)
+    after = momentum()
+    env.step(np.zeros(30))  # the push lasts one step only
+    np.testing.assert_allclose(momentum(), after, atol=0.05)
+    with pytest.raises(ValueError, match="impulse must be a finite"):
+        cassie.apply_impulse([1.0, 2.0])
+
+
+def test_reset_options_set_the_episode_conditions_and_reject_unknown_ones():
+    env = gym.make("CassieWalk-v0", physics_dt="1kHz")
+    cassie = env.unwrapped
+    env.reset(seed=0)
+    nominal_mass = cassie.model.body_mass[1]
+    env.reset(seed=0, options={"friction": 0.2, "floor_tilt": (0.0, 0.1), "payload": 10.0})
+    assert cassie.model.geom_friction[cassie._floor, 0] == 0.2
+    assert cassie.randomizer.floor_height_below(1.0, 0.0) == pytest.approx(-np.tan(0.1))
+    assert cassie.model.body_mass[1] == pytest.approx(nominal_mass + 10.0)
+    env.reset(seed=0)  # the next episode draws afresh
+    assert cassie.model.body_mass[1] == pytest.approx(nominal_mass)
+    with pytest.raises(ValueError, match="unknown reset option 'mass'; valid options are friction"):
+        env.reset(options={"mass": 1.0})
+    with pytest.raises(ValueError, match="payload must be a mass >= 0"):
+        env.reset(options={"payload": -5.0})

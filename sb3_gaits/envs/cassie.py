@@ -135,6 +135,11 @@ class PhysicsPreset:
             opt.tolerance = self.tolerance
 
 
+#: ``reset(options=...)`` keys: test conditions for one episode (``sb3_gaits.robustness``).
+#: ``friction``: the ground's sliding friction; ``floor_tilt``: (roll, pitch) of the floor, rad
+#: (a positive pitch is downhill ahead); ``payload``: kg added at the pelvis.
+RESET_OPTIONS = ("friction", "floor_tilt", "payload")
+
 #: Named physics rates for ``physics_dt=``. ``2kHz`` is the paper's; ``1kHz`` is what the
 #: shipped agents were trained at. ``520Hz`` (1/520 s, MuJoCo's ``implicitfast`` integrator,
 #: which treats the PD servos' damping implicitly) is 13 physics steps per 40 Hz action, about
@@ -233,6 +238,13 @@ class CassieEnv(gym.Env):
     ``previous_action``; ``command`` (2,); ``dt`` the simulated seconds of the step (also
     ``env.unwrapped.dt``, as in Gymnasium's MuJoCo envs: ``frame_skip`` physics steps, the
     policy rate being jittered per episode under randomization).
+
+    ## Test conditions
+
+    ``reset(options=...)`` takes ``friction`` (the ground's), ``floor_tilt`` ((roll, pitch),
+    rad) and ``payload`` (kg at the pelvis) for that episode, on top of the randomization's
+    draw; :meth:`apply_impulse` pushes the pelvis during the next step. ``sb3-gaits
+    robustness`` uses them.
 
     ## Episode end
 
@@ -365,6 +377,7 @@ class CassieEnv(gym.Env):
             ]
         )
         self._pelvis = m.body("cassie-pelvis").id
+        self._pending_impulse: NDArray[np.float64] | None = None
         self._floor = m.geom("floor").id
         self._home_qpos = m.key_qpos[m.key("home").id].copy()
         self._build_state_mirror()
@@ -422,6 +435,7 @@ class CassieEnv(gym.Env):
         super().reset(seed=seed)
         rng = self.np_random
         sample = self.randomizer.sample(rng)
+        self._apply_reset_options(options or {})
         self.frame_skip = max(1, round(self.nominal_frame_skip / sample.rate_factor))
         self.encoder_offset = sample.encoder_offset
         layout = ROBOT_LAYOUT
@@ -447,6 +461,7 @@ class CassieEnv(gym.Env):
             d.qvel[0:2] += rng.uniform(0.0, 1.0) * self.command
             mujoco.mj_forward(self.model, d)
         self._action = np.zeros(self.action_space.shape[0])
+        self._pending_impulse = None
         self._set_gains()
         # The robot's PD acts on encoder readings: an offset encoder shifts where it holds.
         self._neutral_ctrl = NEUTRAL_POSE - self.encoder_offset[:10]
@@ -458,6 +473,43 @@ class CassieEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), info
+
+    def _apply_reset_options(self, options: dict[str, Any]) -> None:
+        """The ``reset`` options that set up a test condition for one episode, on top of the
+        randomization's draw (which the next reset draws afresh)."""
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(
+                f"unknown reset option {unknown[0]!r}; valid options are {', '.join(RESET_OPTIONS)}"
+            )
+        if "friction" in options:
+            friction = float(options["friction"])
+            if not (math.isfinite(friction) and friction > 0):
+                raise ValueError(f"friction must be a number > 0, got {options['friction']!r}")
+            self.randomizer.set_friction(friction)
+        if "floor_tilt" in options:
+            roll, pitch = (float(a) for a in options["floor_tilt"])
+            if not (abs(roll) < 0.5 and abs(pitch) < 0.5):
+                raise ValueError(
+                    "floor_tilt must be (roll, pitch) within +-0.5 rad, got "
+                    f"{options['floor_tilt']!r}"
+                )
+            self.randomizer.tilt_floor(roll, pitch)
+        if "payload" in options:
+            payload = float(options["payload"])
+            if not (math.isfinite(payload) and payload >= 0):
+                raise ValueError(f"payload must be a mass >= 0 kg, got {options['payload']!r}")
+            # A point mass at the pelvis's centre of mass: its inertia about that point is nil.
+            self.model.body_mass[self._pelvis] += payload
+
+    def apply_impulse(self, impulse: Sequence[float]) -> None:
+        """Push the pelvis with ``impulse`` (x, y, z world, N*s) during the next step: a
+        constant force ``impulse / dt`` over its physics steps (a 1.0 m/s change of velocity
+        of the whole robot takes about its mass, 37 kg, in N*s)."""
+        impulse = np.asarray(impulse, dtype=np.float64)
+        if impulse.shape != (3,) or not np.all(np.isfinite(impulse)):
+            raise ValueError(f"impulse must be a finite (x, y, z) in N*s, got {impulse!r}")
+        self._pending_impulse = impulse.copy()
 
     def set_command(self, command: Sequence[float]) -> None:
         """Command (vx, vy) in m/s from the next step on (a gait layer that draws commands
@@ -487,7 +539,13 @@ class CassieEnv(gym.Env):
             scale = 1.0 + GAIN_SCALE * action[10:30]
             self._set_gains(scale[:10], scale[10:])
         self._warnings[:] = 0
+        push = self._pending_impulse
+        if push is not None:
+            d.xfrc_applied[self._pelvis, :3] = push / self.dt
         self._simulate(self.frame_skip)
+        if push is not None:
+            d.xfrc_applied[self._pelvis, :3] = 0.0
+            self._pending_impulse = None
 
         # MuJoCo warns (and resets the state) on non-finite or huge (> 1e10) values, so the
         # squared norms are finite unless something slipped past it.

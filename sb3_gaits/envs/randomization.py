@@ -123,19 +123,28 @@ class DynamicsRandomizer:
         m.body_mass[self._bodies] *= mass
         m.body_inertia[self._bodies] *= mass[:, None]
         friction = rng.uniform(*r.friction)
-        m.geom_friction[self._floor, 0] = friction
+        self.set_friction(friction)
         roll, pitch = rng.uniform(*r.slope, 2)
-        quat = np.zeros(4)
-        mujoco.mju_euler2Quat(quat, np.array([roll, pitch, 0.0]), "xyz")
-        m.geom_quat[self._floor] = quat
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, quat)
-        self._plane_normal = rot.reshape(3, 3)[:, 2].copy()
+        self.tilt_floor(roll, pitch)
         rate = rng.uniform(1.0 - r.rate_jitter, 1.0 + r.rate_jitter)
         offset = rng.uniform(*r.encoder_offset, self.n_encoders)
         return DynamicsSample(
             float(friction), (float(roll), float(pitch)), float(rate), offset, mass, damping
         )
+
+    def set_friction(self, friction: float) -> None:
+        """Set the ground's sliding friction (until the next :meth:`sample`)."""
+        self.model.geom_friction[self._floor, 0] = friction
+
+    def tilt_floor(self, roll: float, pitch: float) -> None:
+        """Tilt the floor plane about the origin by ``roll`` (about x) and ``pitch`` (about y),
+        rad (until the next :meth:`sample`): a positive pitch lowers the floor ahead (+x)."""
+        quat = np.zeros(4)
+        mujoco.mju_euler2Quat(quat, np.array([roll, pitch, 0.0]), "xyz")
+        self.model.geom_quat[self._floor] = quat
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        self._plane_normal = rot.reshape(3, 3)[:, 2].copy()
 
     def floor_height_below(self, x: float, y: float) -> float:
         """Height of the (tilted) floor plane, which passes through the origin, at (x, y)."""
