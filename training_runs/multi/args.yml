@@ -8,11 +8,7 @@
   - - env
     - CassieMultiGait-v0
   - - env_kwargs
-    - physics_dt: 520Hz
-      speed_error_scale: 1.25
-      weights:
-        bipedal: 1.5
-        cmd: 1.0
+    - null
   - - eval_env_kwargs
     - null
   - - eval_episodes
@@ -22,7 +18,7 @@
   - - gym_packages
     - - sb3_gaits
   - - hyperparams
-    - learning_rate: 0.0001
+    - null
   - - log_folder
     - logs
   - - log_interval
@@ -60,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3806143668
+    - 705149080
   - - storage
     - null
   - - study_name
@@ -70,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/multi/rl_model_1500000_steps.zip
+    - logs/ppo_lstm/CassieMultiGait-v0_2/rl_model_2000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

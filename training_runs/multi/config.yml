@@ -11,10 +11,6 @@
   - - env_kwargs
     - foot_force_scale: 100.0
       physics_dt: 520Hz
-      speed_error_scale: 1.25
-      weights:
-        bipedal: 1.5
-        cmd: 1.0
   - - gae_lambda
     - 0.95
   - - gamma
@@ -41,6 +37,16 @@
     - PDGainLstmPolicy
   - - policy_kwargs
     - dict(optimizer_kwargs=dict(eps=1e-6))
+  - - schedule
+    - - env_kwargs:
+          speed_error_scale: 1.25
+          weights:
+            bipedal: 1.5
+            cmd: 1.0
+        from: 0
+        why: 'the hop run''s final weights (R_cmd 1.0, E[R_bipedal] 1.5): with the
+          walk''s R_cmd 3.0 the gait terms would weigh too little for the policy to
+          leave its walk; the walk''s last speed kernel (1.25 m/s)'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
