@@ -9,6 +9,11 @@ from collections.abc import Sequence
 from sb3_gaits.rewards.gait import GAITS, make_gait
 
 
+def _progress(text: str) -> None:
+    """A progress line of a long command, on stderr so that --json output stays clean."""
+    print(text, file=sys.stderr, flush=True)
+
+
 def _plot_gait(args: argparse.Namespace) -> int:
     from sb3_gaits.plotting import save_gait_figure
 
@@ -40,11 +45,9 @@ def _evaluate(args: argparse.Namespace) -> int:
             seed=args.seed,
             mirror=args.mirror,
             env_kwargs=args.env_kwargs,
-            progress=lambda row: print(
+            progress=lambda row: _progress(
                 f"vx {row['vx']:.2f}: {row['episodes']} episodes, falls {row['fall_rate']:.2f},"
-                f" |vx err| {row['vx_error']:.3f}",
-                file=sys.stderr,
-                flush=True,
+                f" |vx err| {row['vx_error']:.3f}"
             ),
         )
     except ValueError as err:
@@ -65,10 +68,8 @@ def _transitions(args: argparse.Namespace) -> int:
 
     def progress(episode, stretches):
         falls = sum(s.fell for s in stretches)
-        print(
-            f"episode {episode + 1}/{args.episodes}: {len(stretches)} switches, {falls} falls",
-            file=sys.stderr,
-            flush=True,
+        _progress(
+            f"episode {episode + 1}/{args.episodes}: {len(stretches)} switches, {falls} falls"
         )
 
     try:
@@ -91,13 +92,6 @@ def _transitions(args: argparse.Namespace) -> int:
 def _robustness(args: argparse.Namespace) -> int:
     from sb3_gaits.robustness import run_robustness, save_robustness_figure
 
-    def progress(row):
-        print(
-            f"{row['scenario']}: {row['episodes']} episodes, no fall in {row['survival']:.2f}",
-            file=sys.stderr,
-            flush=True,
-        )
-
     try:
         result = run_robustness(
             args.agent,
@@ -109,7 +103,9 @@ def _robustness(args: argparse.Namespace) -> int:
             seconds=args.seconds,
             seed=args.seed,
             env_kwargs=args.env_kwargs,
-            progress=progress,
+            progress=lambda row: _progress(
+                f"{row['scenario']}: {row['episodes']} episodes, no fall in {row['survival']:.2f}"
+            ),
         )
     except ValueError as err:
         print(f"sb3-gaits robustness: {err}", file=sys.stderr)

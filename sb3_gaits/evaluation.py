@@ -9,7 +9,6 @@ foot over the cycle beside E[C_frc].
 from __future__ import annotations
 
 import json
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -104,8 +103,9 @@ def training_env_kwargs(agent: Path, env_id: str) -> dict:
             break
     if schedule is not None:
         # A checkpoint runs with the stage it was saved in, a final model with the last.
-        if re.fullmatch(r"rl_model_\d+_steps", agent.stem):
-            kwargs = schedule.values_at(checkpoint_sample_count(agent), kwargs, {})[0]
+        samples = checkpoint_sample_count(agent)
+        if samples is not None:
+            kwargs = schedule.values_at(samples, kwargs, {})[0]
         else:
             kwargs = schedule.final_env_kwargs(kwargs)
     return kwargs

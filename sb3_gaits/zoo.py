@@ -51,13 +51,13 @@ def checkpoint_stats_path(agent: str | Path) -> Path:
     )
 
 
-def checkpoint_sample_count(path: str | Path) -> int:
-    """The sample count in a checkpoint's name ``rl_model_<N>_steps.zip``; 0 for other names
-    (a final model or a warm start's ``rl_model_0_steps.zip``)."""
+def checkpoint_sample_count(path: str | Path) -> int | None:
+    """The sample count in a checkpoint's name ``rl_model_<N>_steps.zip``; None for other
+    names (a final model)."""
     import re
 
     match = re.fullmatch(r"rl_model_(\d+)_steps", Path(path).stem)
-    return int(match[1]) if match else 0
+    return int(match[1]) if match else None
 
 
 def _experiment_manager_class():
@@ -103,7 +103,7 @@ def _experiment_manager_class():
                     lambda kwargs: gym.make(env_id, **kwargs).close(),
                 )
                 # Build the envs as the stage in force where training starts wants them.
-                start = checkpoint_sample_count(self.trained_agent) if self.trained_agent else 0
+                start = checkpoint_sample_count(self.trained_agent or "") or 0
                 at_start = self.schedule.values_at(start, self.schedule_base_env_kwargs, {})[0]
                 hyperparams["env_kwargs"] = at_start
                 if self._eval_env_kwargs_args is None:
