@@ -322,17 +322,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     robust = commands.add_parser(
         "robustness",
-        help="measure how an agent holds up to pushes, friction, slopes and payload",
+        help="measure how an agent holds up to pushes, terrain, friction, slopes and payload",
         description="Run each scenario's episodes (randomization on, deterministic actions, "
         "one forward command) and print per scenario the share of episodes without a fall "
         "with its 95%% interval, the mean |vx error| and contact agreement; for pushes also "
         "the largest impulse survived in every episode, per direction. Scenarios: "
-        "sb3_gaits.robustness.SCENARIOS.",
+        "sb3_gaits.robustness.SCENARIOS; a group name (push, terrain, ground, slope, payload) "
+        "stands for its scenarios.",
     )
     robust.add_argument("agent", help="model .zip, or an rl-zoo run folder holding one")
     robust.add_argument("--env", help="env id (default: the agent file's name)")
     robust.add_argument("--gait", help="the gait to command (multi-gait agents)")
-    robust.add_argument("--scenarios", nargs="+", help="scenario names (default: all)")
+    robust.add_argument("--scenarios", nargs="+", help="scenario or group names (default: all)")
     robust.add_argument("--episodes", type=int, default=8, help="episodes per scenario")
     robust.add_argument(
         "--speed", type=float, help="commanded vx, m/s (default: from the gait's bar speeds)"

@@ -1,29 +1,33 @@
-"""Robustness in simulation: how an agent holds up to pushes and to ground, slope and payload
-conditions, including ones outside its training ranges (``sb3-gaits robustness``).
+"""Robustness in simulation: how an agent holds up to pushes, terrain, and ground, slope and
+payload conditions, including ones outside its training ranges (``sb3-gaits robustness``).
 
 Every episode runs the agent as ``sb3-gaits evaluate`` does (its own env kwargs and
 ``VecNormalize`` statistics, the dynamics randomization on, deterministic actions, starting at
-rest) under one forward command, for ``seconds``. A scenario sets the episode's conditions
-through ``CassieEnv.reset(options=...)`` or pushes the pelvis once
+rest) under one forward command, for ``seconds``. A scenario builds the scene with a terrain
+(``CassieEnv(terrain=...)``, boxes added through ``mujoco.MjSpec``), sets the episode's
+conditions through ``CassieEnv.reset(options=...)``, or pushes the pelvis once
 (``CassieEnv.apply_impulse``):
 
 | group | scenarios |
 | --- | --- |
 | push | 4 directions x :data:`PUSH_IMPULSES`, one push per episode (below) |
+| terrain | :data:`sb3_gaits.envs.terrain.TERRAINS` (below) |
 | ground | sliding friction 0.2, 0.35, 1.1, 1.5 (training draws 0.35-1.1) |
-| slope | up- and downhill, 5 and 10 deg; a 3 deg cross slope each way |
+| slope | up- and downhill, 5 and 10 deg; a 3 deg cross slope each way (a tilted floor) |
 | payload | +5 and +10 kg at the pelvis |
 | nominal | the training conditions, for reference |
 
+The terrains: curbs up and down of 5 and 10 cm, one foot on a 5 cm curb, bumps of 2 and
+4 cm, 5 stairs down with 10 and 15 cm risers, a crowned road of 2 and 5 deg on either side.
 A push (N*s; 9 to 56 is about 0.25 to 1.5 m/s of velocity change of the 37 kg robot) comes
 once per episode, after :data:`PUSH_AFTER_S`, at the first step past one of
-:data:`PUSH_PHASES` of the gait cycle (the episodes take the four in turn). A cross slope is
-one side of a crowned road.
+:data:`PUSH_PHASES` of the gait cycle (the episodes take the four in turn). Curbs and stairs
+begin 1.5 m ahead of the start, so a slow gait meets them late in the episode or not at all
+(8 s at 0.5 m/s is about 4 m).
 
 Each scenario reports the share of episodes without a fall with its 95% Wilson interval, the
 mean |vx error| and the mean contact agreement with the commanded gait; pushes also give, per
-direction, the largest impulse survived in every episode. Terrain geometry (curbs, steps,
-bumps, stairs, a crowned road as a surface) is not in the library yet.
+direction, the largest impulse survived in every episode.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sb3_gaits.envs.terrain import TERRAINS
 from sb3_gaits.fidelity import GaitRecord, gait_fidelity
 
 #: Push directions in the world frame (the robot heads +x).
@@ -58,15 +63,17 @@ class Scenario:
     """One test condition.
 
     :param name: its name on the command line and in the tables.
-    :param group: ``push``, ``ground``, ``slope``, ``payload`` or ``nominal``.
+    :param group: ``push``, ``terrain``, ``ground``, ``slope``, ``payload`` or ``nominal``.
     :param reset_options: ``CassieEnv.reset`` options of every episode.
     :param push: (direction name, impulse in N*s) of the episode's one push, or None.
+    :param terrain: ``CassieEnv``'s ``terrain`` (a name of ``TERRAINS``), or None.
     """
 
     name: str
     group: str
     reset_options: dict = field(default_factory=dict)
     push: tuple[str, float] | None = None
+    terrain: str | None = None
 
 
 def _library() -> dict[str, Scenario]:
@@ -76,6 +83,8 @@ def _library() -> dict[str, Scenario]:
             scenarios.append(
                 Scenario(f"push-{direction}-{impulse:g}Ns", "push", push=(direction, impulse))
             )
+    for terrain in TERRAINS:
+        scenarios.append(Scenario(terrain, "terrain", terrain=terrain))
     for friction in (0.2, 0.35, 1.1, 1.5):
         scenarios.append(Scenario(f"friction-{friction:g}", "ground", {"friction": friction}))
     for degrees in (5, 10):
@@ -84,6 +93,7 @@ def _library() -> dict[str, Scenario]:
         scenarios.append(Scenario(f"uphill-{degrees}deg", "slope", {"floor_tilt": (0.0, -pitch)}))
         scenarios.append(Scenario(f"downhill-{degrees}deg", "slope", {"floor_tilt": (0.0, pitch)}))
     for side, sign in (("left", 1.0), ("right", -1.0)):
+        # One side of a crowned road as a tilted floor (the crowned-road terrains build both).
         roll = sign * math.radians(3)
         scenarios.append(Scenario(f"cross-slope-{side}-3deg", "slope", {"floor_tilt": (roll, 0.0)}))
     for kg in (5, 10):
@@ -95,17 +105,23 @@ def _library() -> dict[str, Scenario]:
 SCENARIOS: dict[str, Scenario] = _library()
 
 
+#: Scenario groups, which ``get_scenarios`` (and ``--scenarios``) also take as names.
+GROUPS = ("nominal", "push", "terrain", "ground", "slope", "payload")
+
+
 def get_scenarios(names: Sequence[str] | None) -> list[Scenario]:
-    """The named scenarios (all when None); ``ValueError`` naming an unknown one and the
-    valid choices."""
+    """The named scenarios, a group name standing for all of its scenarios (all when None),
+    in library order; ``ValueError`` naming an unknown one and the valid choices."""
     if names is None:
         return list(SCENARIOS.values())
-    unknown = [n for n in names if n not in SCENARIOS]
+    unknown = [n for n in names if n not in SCENARIOS and n not in GROUPS]
     if unknown:
         raise ValueError(
-            f"unknown scenario {unknown[0]!r}; valid scenarios are {', '.join(SCENARIOS)}"
+            f"unknown scenario {unknown[0]!r}; valid scenarios are the groups "
+            f"{', '.join(GROUPS)} or the names {', '.join(SCENARIOS)}"
         )
-    return [SCENARIOS[n] for n in names]
+    wanted = set(names)
+    return [s for s in SCENARIOS.values() if s.name in wanted or s.group in wanted]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -221,7 +237,8 @@ def run_robustness(
     kwargs.update(command=(float(speed), 0.0), dynamics_randomization=True)
     rows = []
     for scenario in chosen:
-        env = make_eval_env(env_id, dict(kwargs, max_episode_steps=steps), stats)
+        scene = {"terrain": scenario.terrain} if scenario.terrain else {}
+        env = make_eval_env(env_id, dict(kwargs, max_episode_steps=steps, **scene), stats)
         outcomes = [_run_episode(model, env, scenario, seed + i, i) for i in range(episodes)]
         env.close()
         rows.append(_summarize(scenario, [r for r, _ in outcomes], spec))
@@ -300,48 +317,65 @@ def _largest_pushes(rows: list[dict]) -> dict[str, float]:
 
 
 def save_robustness_figure(result: RobustnessResult, path: str | Path) -> Path:
+    """Write :func:`robustness_figure` to ``path``."""
+    from sb3_gaits.plotting import save_figure
+
+    return save_figure(robustness_figure(result), path)
+
+
+def robustness_figure(result: RobustnessResult):
     """Survival against push size per direction, and survival per other scenario (with the
-    95% intervals)."""
+    95% intervals): a panel for each of the two that ``result`` has."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sb3_gaits.plotting import save_figure
-
     pushes = [r for r in result.rows if r["group"] == "push"]
     others = [r for r in result.rows if r["group"] != "push"]
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4), width_ratios=(1, 1.6))
-    for direction in PUSH_DIRECTIONS:
-        rows = sorted((r for r in pushes if r["push_direction"] == direction), key=_impulse)
-        if rows:
-            left.plot(
-                [r["push_impulse"] for r in rows],
-                [r["survival"] for r in rows],
-                "o-",
-                label=direction,
-            )
-    left.set(
-        xlabel="push impulse on the pelvis (N*s)",
-        ylabel="episodes without a fall",
-        ylim=(-0.05, 1.05),
-        title="pushes",
+    panels = [p for p, rows in (("push", pushes), ("other", others)) if rows]
+    widths = {"push": 1.0, "other": max(1.0, 2.4 * len(others) / 25)}
+    fig, axes = plt.subplots(
+        1,
+        len(panels),
+        figsize=(4 + 4 * sum(widths[p] for p in panels), 4.5),
+        width_ratios=[widths[p] for p in panels],
+        squeeze=False,
     )
+    axis = dict(zip(panels, axes[0], strict=True))
     if pushes:
+        left = axis["push"]
+        for direction in PUSH_DIRECTIONS:
+            rows = sorted((r for r in pushes if r["push_direction"] == direction), key=_impulse)
+            if rows:
+                left.plot(
+                    [r["push_impulse"] for r in rows],
+                    [r["survival"] for r in rows],
+                    "o-",
+                    label=direction,
+                )
+        left.set(
+            xlabel="push impulse on the pelvis (N*s)",
+            ylabel="episodes without a fall",
+            ylim=(-0.05, 1.05),
+            title="pushes",
+        )
         left.legend()
     if others:
+        right = axis["other"]
         x = np.arange(len(others))
         survival = np.array([r["survival"] for r in others])
         low = survival - np.array([r["survival_interval"][0] for r in others])
         high = np.array([r["survival_interval"][1] for r in others]) - survival
         right.bar(x, survival, yerr=[low, high], capsize=3, color="tab:blue")
         right.set_xticks(x, [r["scenario"] for r in others], rotation=45, ha="right")
-    right.set(ylabel="episodes without a fall", ylim=(0, 1.05), title="ground, slope, payload")
+        groups = ", ".join(g for g in GROUPS if any(r["group"] == g for r in others))
+        right.set(ylabel="episodes without a fall", ylim=(0, 1.05), title=groups)
     fig.suptitle(
         f"{Path(result.agent).name}: {result.episodes} episodes each, vx {result.speed:g} m/s"
     )
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
 
 
 def _impulse(row: dict) -> float:

@@ -26,15 +26,30 @@ def test_the_library_covers_every_push_direction_and_size():
     assert {s.group for s in SCENARIOS.values()} == {
         "nominal",
         "push",
+        "terrain",
         "ground",
         "slope",
         "payload",
     }
 
 
+def test_the_library_holds_every_named_terrain():
+    from sb3_gaits.envs.terrain import TERRAINS
+
+    assert [s.terrain for s in SCENARIOS.values() if s.group == "terrain"] == list(TERRAINS)
+
+
 def test_an_unknown_scenario_names_the_valid_ones():
-    with pytest.raises(ValueError, match="unknown scenario 'stairs'; valid scenarios are nominal"):
+    with pytest.raises(
+        ValueError, match="unknown scenario 'stairs'; valid scenarios are the groups nominal, push"
+    ):
         get_scenarios(["nominal", "stairs"])
+
+
+def test_a_group_name_stands_for_its_scenarios_in_library_order():
+    chosen = get_scenarios(["payload-5kg", "terrain", "nominal"])
+    assert chosen[0].name == "nominal" and chosen[-1].name == "payload-5kg"
+    assert [s.group for s in chosen[1:-1]] == ["terrain"] * (len(chosen) - 2)
 
 
 def test_wilson_interval():
@@ -58,7 +73,11 @@ def test_every_scenario_runs_with_the_walk_agent_and_repeats_under_a_seed():
     nominal = first.rows[0]
     assert nominal["survival"] == 1.0 and nominal["contact_agreement"] > 0.8
     again = run_robustness(
-        WALK, scenarios=["push-left-37Ns", "friction-0.2"], episodes=1, seconds=4.0, speed=0.5
+        WALK,
+        scenarios=["push-left-37Ns", "friction-0.2", "bumps-4cm"],
+        episodes=1,
+        seconds=4.0,
+        speed=0.5,
     )
     by_name = {r["scenario"]: r for r in first.rows}
     for row in again.rows:
@@ -88,3 +107,30 @@ def test_the_command_reports_bad_input_in_one_line(capsys):
     assert main(["robustness", str(WALK), "--scenarios", "stairs"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("sb3-gaits robustness: unknown scenario 'stairs'")
+
+
+@pytest.mark.parametrize(
+    "groups, titles",
+    [
+        (("push", "terrain", "payload"), ["pushes", "terrain, payload"]),
+        (("terrain",), ["terrain"]),
+        (("push",), ["pushes"]),
+    ],
+)
+def test_the_figure_draws_a_panel_per_kind_of_scenario_it_has(tmp_path, groups, titles):
+    from sb3_gaits.robustness import RobustnessResult, robustness_figure, save_robustness_figure
+
+    rows = [
+        {
+            "scenario": s.name,
+            "group": s.group,
+            "push_direction": s.push[0] if s.push else None,
+            "push_impulse": s.push[1] if s.push else None,
+            "survival": 0.5,
+            "survival_interval": [0.2, 0.8],
+        }
+        for s in get_scenarios(list(groups))
+    ]
+    result = RobustnessResult("agent.zip", 1.0, 2, rows, {})
+    assert [axis.get_title() for axis in robustness_figure(result).axes] == titles
+    assert save_robustness_figure(result, tmp_path / "robustness.png").stat().st_size > 0

@@ -5,6 +5,7 @@ the foot forces and velocities this env measures from ``info``."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -19,7 +20,8 @@ from numpy.typing import NDArray
 from sb3_gaits.envs.cassie_model import load_cassie_spec
 from sb3_gaits.envs.layout import ObservationLayout
 from sb3_gaits.envs.mirror import SignedPermutation
-from sb3_gaits.envs.randomization import DynamicsRandomizer
+from sb3_gaits.envs.randomization import DynamicsRandomizer, RandomizationRanges
+from sb3_gaits.envs.terrain import Terrain, make_terrain
 
 LEG_JOINTS = ("hip-roll", "hip-yaw", "hip-pitch", "knee", "foot")
 MOTOR_JOINTS = tuple(f"{side}-{j}" for side in ("left", "right") for j in LEG_JOINTS)
@@ -243,12 +245,15 @@ class CassieEnv(gym.Env):
 
     ``reset(options=...)`` takes ``friction`` (the ground's), ``floor_tilt`` ((roll, pitch),
     rad) and ``payload`` (kg at the pelvis) for that episode, on top of the randomization's
-    draw; :meth:`apply_impulse` pushes the pelvis during the next step. ``sb3-gaits
-    robustness`` uses them.
+    draw; :meth:`apply_impulse` pushes the pelvis during the next step. ``terrain=`` adds
+    curbs, bumps, stairs or a crowned road to the scene (:mod:`sb3_gaits.envs.terrain`): the
+    floor then stays level (no slope is drawn), the boxes take the floor's friction, episodes
+    start on the ground under the start, and the fall height is measured from the ground
+    under the pelvis. ``sb3-gaits robustness`` uses them.
 
     ## Episode end
 
-    Terminated when the pelvis is less than ``min_pelvis_height`` above the floor, tilts more
+    Terminated when the pelvis is less than ``min_pelvis_height`` above the ground, tilts more
     than ``max_tilt`` from upright (``info["fell"] = True``), or the physics misbehaves: a
     MuJoCo warning or a non-finite state (``info["physics_error"] = True``; the observation is
     then the last finite one). Truncation (300 steps by default) is the registered
@@ -267,12 +272,13 @@ class CassieEnv(gym.Env):
     | ``reset_noise_scale`` | 0.02 | uniform noise on motor joints (rad) and velocities |
     | ``physics_dt`` | 0.0005 | timestep (s), ``"2kHz"``, ``"1kHz"``, ``"520Hz"`` or a preset |
     | ``policy_rate`` | 40.0 | policy steps per second; ``frame_skip = 1 / (rate * dt)`` |
-    | ``min_pelvis_height`` | 0.55 | fall height above the floor, m |
+    | ``min_pelvis_height`` | 0.55 | fall height above the ground, m |
     | ``max_tilt`` | 0.35 | fall tilt of the pelvis from upright, rad (20 deg) |
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
     | ``width``, ``height`` | 480, 360 | ``rgb_array`` frame size |
     | ``measure_foot_position`` | False | also report ``info["foot_position"]`` (multi-gait) |
     | ``target_scale`` | ``LEG_TARGET_SCALE`` | target range (rad) of each leg's five motors |
+    | ``terrain`` | None | a terrain name (``"stairs-down-10cm"``) or ``Terrain`` |
 
     ``target_scale`` (hip roll, hip yaw, hip pitch, knee, foot; default 0.4, 0.4, 1, 1, 1 rad)
     is the same for both legs, so that the action mirror stays exact; a policy trained under
@@ -309,6 +315,7 @@ class CassieEnv(gym.Env):
         height: int = 360,
         measure_foot_position: bool = False,
         target_scale: Sequence[float] = LEG_TARGET_SCALE,
+        terrain: str | Terrain | None = None,
     ):
         physics = physics_preset(physics_dt)
         physics_dt = physics.timestep
@@ -341,7 +348,11 @@ class CassieEnv(gym.Env):
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
 
-        self.model = _with_foot_sensors(load_cassie_spec()).compile()
+        self.terrain = None if terrain is None else make_terrain(terrain)
+        spec = _with_foot_sensors(load_cassie_spec())
+        if self.terrain is not None:
+            self.terrain.add_to(spec)
+        self.model = spec.compile()
         physics.apply(self.model.opt)
         self._gear = self.model.actuator_gear[:, 0].copy()
         g = self._gear
@@ -360,7 +371,13 @@ class CassieEnv(gym.Env):
         self.nominal_frame_skip = max(1, round(1.0 / (policy_rate * physics_dt)))
         self.frame_skip = self.nominal_frame_skip
         self.metadata = {**self.metadata, "render_fps": policy_rate}
-        self.randomizer = DynamicsRandomizer(self.model, enabled=dynamics_randomization)
+        ranges = RandomizationRanges()
+        if self.terrain is not None:
+            # The boxes stand on a level floor; a tilted one would bury or lift their edges.
+            ranges = dataclasses.replace(ranges, slope=(0.0, 0.0))
+        self.randomizer = DynamicsRandomizer(
+            self.model, enabled=dynamics_randomization, ranges=ranges, ground_prefix="terrain-"
+        )
 
         m = self.model
         self._motor_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in MOTOR_JOINTS])
@@ -452,7 +469,7 @@ class CassieEnv(gym.Env):
         noise = self.reset_noise_scale
         d.qpos[self._motor_qpos] += rng.uniform(-noise, noise, 10)
         d.qvel[:] = rng.uniform(-noise, noise, self.model.nv)
-        d.qpos[2] += self.randomizer.floor_height_below(d.qpos[0], d.qpos[1])
+        d.qpos[2] += self.ground_height_below(d.qpos[0], d.qpos[1])
         mujoco.mj_forward(self.model, d)
 
         self.command = self._sample_command(rng)
@@ -488,6 +505,11 @@ class CassieEnv(gym.Env):
                 raise ValueError(f"friction must be a number > 0, got {options['friction']!r}")
             self.randomizer.set_friction(friction)
         if "floor_tilt" in options:
+            if self.terrain is not None:
+                raise ValueError(
+                    f"floor_tilt needs a level floor under terrain {self.terrain.name!r}; "
+                    "build a slope without a terrain"
+                )
             roll, pitch = (float(a) for a in options["floor_tilt"])
             if not (abs(roll) < 0.5 and abs(pitch) < 0.5):
                 raise ValueError(
@@ -617,9 +639,15 @@ class CassieEnv(gym.Env):
     def _has_fallen(self) -> bool:
         d = self.data
         px, py, pz, w, x, y, z = d.qpos[0:7].tolist()
-        height = pz - self.randomizer.floor_height_below(px, py)
+        height = pz - self.ground_height_below(px, py)
         cos_tilt = 1.0 - 2.0 * (x * x + y * y)  # pelvis z axis . world z
         return bool(height < self.min_pelvis_height or cos_tilt < math.cos(self.max_tilt))
+
+    def ground_height_below(self, x: float, y: float) -> float:
+        """Height of the ground at (x, y): the terrain's, else the (tilted) floor's."""
+        if self.terrain is not None:
+            return self.terrain.height_at(x, y)
+        return self.randomizer.floor_height_below(x, y)
 
     def foot_forces(self) -> NDArray[np.float64]:
         """Summed contact force on each foot (N, world frame), shape (2, 3).

@@ -62,6 +62,8 @@ class DynamicsRandomizer:
     :param enabled: with False, every reset restores the nominal model and draws nothing.
     :param ranges: the ranges.
     :param n_encoders: number of observed joint encoders.
+    :param ground_prefix: geoms whose names start with it are ground too (terrain): they take
+        the floor's friction and its contact priority.
     """
 
     def __init__(
@@ -70,15 +72,21 @@ class DynamicsRandomizer:
         enabled: bool = True,
         ranges: RandomizationRanges | None = None,
         n_encoders: int = 14,
+        ground_prefix: str | None = None,
     ):
         self.model = model
         self.enabled = bool(enabled)
         self.ranges = ranges or RandomizationRanges()
         self.n_encoders = n_encoders
         self._floor = model.geom("floor").id
-        # The floor's friction must win the contact: MuJoCo takes the max of the two geoms'
+        names = (model.geom(i).name for i in range(model.ngeom))
+        self._ground = np.array(
+            [self._floor]
+            + [i for i, n in enumerate(names) if ground_prefix and n.startswith(ground_prefix)]
+        )
+        # The ground's friction must win the contact: MuJoCo takes the max of the two geoms'
         # frictions unless one geom has a higher priority.
-        model.geom_priority[self._floor] = 1
+        model.geom_priority[self._ground] = 1
         free_dofs = {
             model.jnt_dofadr[j] + k
             for j in range(model.njnt)
@@ -134,7 +142,7 @@ class DynamicsRandomizer:
 
     def set_friction(self, friction: float) -> None:
         """Set the ground's sliding friction (until the next :meth:`sample`)."""
-        self.model.geom_friction[self._floor, 0] = friction
+        self.model.geom_friction[self._ground, 0] = friction
 
     def tilt_floor(self, roll: float, pitch: float) -> None:
         """Tilt the floor plane about the origin by ``roll`` (about x) and ``pitch`` (about y),
