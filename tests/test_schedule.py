@@ -261,3 +261,20 @@ def test_a_shipped_agents_history_ends_in_the_settings_it_shipped_with(history, 
     assert hyper["learning_rate"] == shipped["learning_rate"]
     if os.environ.get("MENAGERIE_ROOT"):  # every stage builds
         schedule.check_env_kwargs({}, lambda kwargs: gym.make(env_id, **kwargs).close())
+
+
+def test_every_recipe_in_the_zoo_config_is_a_valid_schedule_whose_stages_build():
+    """The recommended recipes: each parses, says why at every stage, and (with the model)
+    every stage's env kwargs build the env."""
+    from sb3_gaits.zoo import CONF_FILE, read_zoo_yaml
+
+    config = read_zoo_yaml(CONF_FILE)
+    recipes = {env_id: entry for env_id, entry in config.items() if entry.get("schedule")}
+    assert {"CassieWalk-v0", "CassieHop-v0", "CassieMultiGait-v0"} <= recipes.keys()
+    for env_id, entry in recipes.items():
+        schedule = Schedule.from_config(entry["schedule"])
+        assert all(stage.why for stage in schedule.stages), env_id
+        if os.environ.get("MENAGERIE_ROOT"):
+            schedule.check_env_kwargs(
+                entry.get("env_kwargs") or {}, lambda kwargs: gym.make(env_id, **kwargs).close()
+            )

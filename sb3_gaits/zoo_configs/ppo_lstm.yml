@@ -51,8 +51,70 @@ CassieMultiGait-v0:
         speed_error_scale: 1.25
         weights: {cmd: 1.0, bipedal: 1.5}
 CassieStand-v0: *paper
-CassieWalk-v0: *paper
+# The recommended walk recipe: the shipped walk agent's final settings from the start where
+# its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
+# that history made late kept as stages. Not yet replayed from scratch: the shipped agent's own
+# lineage, which took 108.0M samples, is walk_history.yml.
+CassieWalk-v0:
+  <<: *paper
+  schedule:
+    - from: 0
+      why: >-
+        moving starts (half the episodes): a policy that only started from rest stepped in
+        place for 30M samples and fell whenever it moved; R_cmd weight 1.0: the walk first
+        moved forward after it rose from 0.5 to 1.0 (37.0M); a speed kernel of 1.0 m/s, which
+        does not saturate at rest and took the error at 1.5 m/s from 0.174-0.178 to
+        0.159-0.165; the 0.6 s cycle the agent ships with, which shrank the speed's swing
+        within a stride (0.072-0.095 to 0.064-0.078 m/s); commands up to 1 m/s while the gait
+        forms; the paper's learning rate (3e-4 collapsed at 12.5M)
+      env_kwargs:
+        period: 0.6
+        moving_start_prob: 0.5
+        command_range: [[0.0, 1.0], [-0.3, 0.3]]
+        speed_error_scale: 1.0
+        weights: {cmd: 1.0}
+      hyperparams: {learning_rate: 1.0e-4}
+    - from: 30_000_000
+      why: >-
+        the full command range once the robot walks, and fewer moving starts, so that more
+        episodes train the start from rest that the bar measures
+      env_kwargs:
+        command_range: [[0.0, 2.0], [-0.3, 0.3]]
+        moving_start_prob: 0.25
+    - from: 50_000_000
+      why: >-
+        the agent's last settings, after which its error at 1.5 m/s went from 0.159-0.165 to
+        0.145-0.163 and the bar was met: a stricter speed kernel (1.25 m/s) and R_cmd weight
+        3.0, at a smaller learning rate
+      env_kwargs:
+        speed_error_scale: 1.25
+        weights: {cmd: 3.0}
+      hyperparams: {learning_rate: 5.0e-5}
 CassieRun-v0: *paper
-CassieHop-v0: *paper
+# The recommended hop recipe, from a warm start of the shipped walk agent:
+#   sb3-gaits warm-start trained_agents/ppo_lstm/CassieWalk-v0_1/CassieWalk-v0.zip \
+#       logs/hop_start --gait hop
+#   python -m sb3_gaits.train --gait hop -i logs/hop_start/rl_model_0_steps.zip \
+#       --vec-env actor-workers
+# The hop agent's final settings from the start (its lineage, 60.75M samples from the walk's
+# 86.5M, is hop_history.yml; docs/training/hop.md). Not yet replayed.
+CassieHop-v0:
+  <<: *paper
+  schedule:
+    - from: 0
+      why: >-
+        E[R_bipedal] weight 1.5 over R_cmd 1.0, the weights the hop met its bar with (the gait
+        terms must outweigh the walk the policy starts from); commands from -0.5 to 1 m/s, a
+        third backwards; half the episodes commanded to stand still, where every criterion
+        that failed longest was; a quarter of the episodes starting in motion, as the walk did
+      env_kwargs:
+        command_range: [[-0.5, 1.0], [-0.3, 0.3]]
+        zero_command_prob: 0.5
+        moving_start_prob: 0.25
+        weights: {cmd: 1.0, bipedal: 1.5}
+      hyperparams: {learning_rate: 1.0e-4}
+    - from: 20_000_000
+      why: the smaller learning rate the hop run settled with from 21.75M
+      hyperparams: {learning_rate: 5.0e-5}
 CassieGallop-v0: *paper
 CassieSkip-v0: *paper
