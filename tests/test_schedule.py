@@ -276,5 +276,6 @@ def test_every_recipe_in_the_zoo_config_is_a_valid_schedule_whose_stages_build()
         assert all(stage.why for stage in schedule.stages), env_id
         if os.environ.get("MENAGERIE_ROOT"):
             schedule.check_env_kwargs(
-                entry.get("env_kwargs") or {}, lambda kwargs: gym.make(env_id, **kwargs).close()
+                entry.get("env_kwargs") or {},
+                lambda kwargs, env_id=env_id: gym.make(env_id, **kwargs).close(),
             )

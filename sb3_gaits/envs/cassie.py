@@ -287,7 +287,7 @@ class CassieEnv(gym.Env):
     With ``moving_start_prob`` > 0, that share of episodes starts with the whole robot moving
     at U[0, 1] times the commanded (vx, vy) (not in the paper). A policy that only ever starts
     from rest may never meet forward momentum it can handle: every attempt to move forward ends
-    in a fall, so it learns to step in place (see ``training_runs/README.md``).
+    in a fall, so it learns to step in place (see ``docs/training/notebook.md``).
 
     A 1 kHz physics step (``physics_dt="1kHz"``) halves the cost of a policy step; PD then
     runs at 1 kHz, which the model stays stable at, but contacts and the PD loop are coarser

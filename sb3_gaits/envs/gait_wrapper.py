@@ -79,7 +79,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
     :param foot_force_scale: force (N) at which q_frc = 1 - exp(-(||f|| / scale)^2) reaches
         1 - 1/e. The default, 10 N, is the Appendix's ||f||^2 / 100; the training configs use
         100 N, because at 10 N a foot carrying any share of the robot's weight scores the same
-        (README, "Trained agents").
+        (docs/training/walk.md, "Foot-force scale").
     :param speed_error_scale: speed error (m/s) at which q_xdot = 1 - exp(-|error| / scale)
         reaches 1 - 1/e (times omega). The default, 0.5 m/s, is the Appendix's rate 2; a larger
         scale keeps the kernel from saturating at the large errors of a start from rest.

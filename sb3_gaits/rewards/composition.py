@@ -48,7 +48,7 @@ class RewardWeights:
     A step's reward lies in [beta - (bipedal + cmd + smooth [+ standing + hop_symmetry]), beta].
     Weights that sum to more than beta allow negative rewards, and with them episodes whose
     end pays; the walk run does this from 37.0M and the hop run from 25.0M
-    (``training_runs/README.md`` says how often a walk step went below 0).
+    (``docs/training/notebook.md`` says how often a walk step went below 0).
     """
 
     bipedal: float = 0.4

@@ -21,7 +21,7 @@ Array = NDArray[np.float64]
 # Foot force, times omega, as a scale: the Appendix's ||f||^2 / 100 is (||f|| / 10 N)^2. At
 # Cassie's weight (~330 N; 100-200 N on a loaded foot) that kernel is flat (q_frc = 1 - e^-100),
 # so only a fully unloaded foot changes the reward; the training configs use a larger scale
-# (README, "Trained agents").
+# (docs/training/walk.md, "Foot-force scale").
 PAPER_FOOT_FORCE_SCALE = 10.0  # N
 SPEED_RATE = 2.0  # times omega, on ||v||^2
 # Speed error, times omega, as a scale: the Appendix's rate 2 on |v_des - v| is |v_des - v| /

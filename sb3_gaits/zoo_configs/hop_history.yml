@@ -1,6 +1,6 @@
 # The shipped hop agent's training history (trained_agents/ppo_lstm/CassieHop-v0_1, 60.75M hop
 # samples), as a schedule: every change of its kept lineage at the sample count it was made at
-# (training_runs/README.md, "hop"; discarded branches are not here). It starts from the walk
+# (docs/training/notebook.md, "hop"; discarded branches are not here). It starts from the walk
 # run's 86.5M checkpoint (git show 4a1b5ca:training_runs/walk/rl_model_86500000_steps.zip, and its
 # rl_model_vecnormalize_86500000_steps.pkl), moved to hop:
 #   sb3-gaits warm-start rl_model_86500000_steps.zip logs/hop_start --gait hop
@@ -33,7 +33,7 @@ CassieHop-v0:
     - sb3_gaits.callbacks.TrainingProgressCallback
   # Not the paper: q_frc = 1 - exp(-(|f| / 100 N)^2) instead of the Appendix's |f|^2 / 100
   # (a 10 N scale), under which a foot carrying any share of Cassie's weight scores the same
-  # and only a fully unloaded foot earns anything (README, "Trained agents"). --env-kwargs
+  # and only a fully unloaded foot earns anything (docs/training/walk.md, "Foot-force scale"). --env-kwargs
   # adds to these rather than replacing them.
   schedule:
     - from: 0

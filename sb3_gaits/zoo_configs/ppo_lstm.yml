@@ -27,7 +27,7 @@ CassieGait-v0: &paper
     - sb3_gaits.callbacks.TrainingProgressCallback
   # Not the paper: q_frc = 1 - exp(-(|f| / 100 N)^2) instead of the Appendix's |f|^2 / 100
   # (a 10 N scale), under which a foot carrying any share of Cassie's weight scores the same
-  # and only a fully unloaded foot earns anything (README, "Trained agents"). --env-kwargs
+  # and only a fully unloaded foot earns anything (docs/training/walk.md, "Foot-force scale"). --env-kwargs
   # adds to these rather than replacing them.
   env_kwargs:
     foot_force_scale: 100.0

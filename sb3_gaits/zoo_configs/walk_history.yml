@@ -1,6 +1,6 @@
 # The shipped walk agent's training history (trained_agents/ppo_lstm/CassieWalk-v0_1, 108.0M
 # samples), as a schedule: every change of its kept lineage at the sample count it was made
-# at (training_runs/README.md, "walk"; branches that were discarded are not here). Replay it with
+# at (docs/training/notebook.md, "walk"; branches that were discarded are not here). Replay it with
 #   python -m sb3_gaits.train --gait walk --conf-file zoo_configs/walk_history.yml \
 #       --vec-env actor-workers -n 108000000
 # Stage 0 pins what the zoo config has changed since: the run began at the paper's 2 kHz, the
@@ -34,7 +34,7 @@ CassieWalk-v0:
     - sb3_gaits.callbacks.TrainingProgressCallback
   # Not the paper: q_frc = 1 - exp(-(|f| / 100 N)^2) instead of the Appendix's |f|^2 / 100
   # (a 10 N scale), under which a foot carrying any share of Cassie's weight scores the same
-  # and only a fully unloaded foot earns anything (README, "Trained agents"). --env-kwargs
+  # and only a fully unloaded foot earns anything (docs/training/walk.md, "Foot-force scale"). --env-kwargs
   # adds to these rather than replacing them.
   schedule:
     - from: 0

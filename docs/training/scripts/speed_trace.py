@@ -9,7 +9,7 @@ swing about its own mean within each stride ("in-stride", mean |vx - settled mea
 perfect mean speed the bar's figure is still start + (1 - settle share) x in-stride. The bar
 keeps the whole-episode figure; this only shows where it comes from.
 
-Run: ``MENAGERIE_ROOT=../shared/menagerie python training_runs/speed_trace.py CHECKPOINT``
+Run: ``MENAGERIE_ROOT=../shared/menagerie python docs/training/scripts/speed_trace.py CHECKPOINT``
 """
 
 from __future__ import annotations

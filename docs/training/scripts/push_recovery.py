@@ -5,7 +5,7 @@ at ``--push`` m/s (added to the pelvis velocity after the reset), at each ``--co
 for ``--seeds`` episodes of ``--steps`` steps (randomization on), and prints per episode the
 steps it lasted, its mean forward speed and whether it fell.
 
-Run: ``MENAGERIE_ROOT=../shared/menagerie python training_runs/push_recovery.py CHECKPOINT``
+Run: ``MENAGERIE_ROOT=../shared/menagerie python docs/training/scripts/push_recovery.py CHECKPOINT``
 """
 
 from __future__ import annotations
