@@ -32,7 +32,8 @@ import numpy as np
 import sb3_gaits  # noqa: F401  (registers the envs)
 from sb3_gaits.bar import get_bar
 from sb3_gaits.envs.cassie import PHYSICS_PRESETS, CassieEnv, PhysicsPreset
-from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, replay_env_kwargs
+from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
+from sb3_gaits.run_folder import find_vecnormalize
 from sb3_gaits.zoo import TRAINED_AGENTS, load_model
 
 #: The named presets and the coarser candidates measured against them.

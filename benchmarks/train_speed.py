@@ -47,7 +47,8 @@ import sb3_gaits  # noqa: F401
 from sb3_gaits.actor_workers import ActorRolloutWrapper, ActorWorkerVecEnv
 from sb3_gaits.policies import LstmActor
 from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
-from sb3_gaits.zoo import CONF_FILE, read_zoo_yaml
+from sb3_gaits.run_folder import read_zoo_yaml
+from sb3_gaits.zoo import CONF_FILE
 
 ENV_KWARGS = {"min_pelvis_height": -10.0, "max_tilt": 10.0}
 

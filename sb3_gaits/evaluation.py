@@ -19,6 +19,14 @@ import numpy as np
 from sb3_gaits.envs.mirror import mirror_normalized
 from sb3_gaits.fidelity import GaitRecord, circular_mean, gait_fidelity
 from sb3_gaits.rewards import GaitSpec
+from sb3_gaits.run_folder import (
+    META_FILES,
+    find_vecnormalize,
+    meta_folder,
+    model_sample_count,
+    read_zoo_yaml,
+    resolve_agent,
+)
 
 #: Columns of the printed table: (key, header, format).
 TABLE_COLUMNS = [
@@ -62,48 +70,26 @@ class EvaluationResult:
         return "\n".join(out)
 
 
-def find_vecnormalize(agent: Path, env_id: str) -> Path | None:
-    """The VecNormalize statistics that belong to ``agent``, in rl-zoo's layouts.
-
-    A checkpoint's own statistics come first: in a run folder ``<env_id>/vecnormalize.pkl``
-    is those of the final or best model, saved at another sample count than
-    ``rl_model_<N>_steps.zip``.
-    """
-    from sb3_gaits.zoo import checkpoint_stats_path
-
-    for candidate in (
-        checkpoint_stats_path(agent),
-        agent.parent / env_id / "vecnormalize.pkl",
-        agent.parent / "vecnormalize.pkl",
-    ):
-        if candidate.is_file():
-            return candidate
-    return None
-
-
 def training_env_kwargs(agent: Path, env_id: str) -> dict:
     """The env keyword arguments ``agent`` was trained with, from the rl-zoo files beside it
     (``config.yml``'s ``env_kwargs``, then ``args.yml``'s ``--env-kwargs`` on top, then the
-    ``schedule``'s stages up to the checkpoint's sample count, or all of them for a final
-    model); ``{}`` when there are none."""
+    ``schedule``'s stages up to the model's sample count, or all of them when it is not
+    known); ``{}`` when there are none."""
     from sb3_gaits.schedule import Schedule
-    from sb3_gaits.zoo import checkpoint_sample_count, read_zoo_yaml
 
     kwargs: dict = {}
     schedule = None
-    for folder in (agent.parent / env_id, agent.parent):
-        for name in ("config.yml", "args.yml"):
-            path = folder / name
-            if path.is_file():
-                saved = read_zoo_yaml(path)
-                kwargs.update(saved.get("env_kwargs") or {})
-                if saved.get("schedule"):
-                    schedule = Schedule.from_config(saved["schedule"])
-        if kwargs or schedule:
-            break
+    folder = meta_folder(agent, env_id)
+    for name in META_FILES if folder else ():
+        if (folder / name).is_file():
+            saved = read_zoo_yaml(folder / name)
+            kwargs.update(saved.get("env_kwargs") or {})
+            if saved.get("schedule"):
+                schedule = Schedule.from_config(saved["schedule"])
     if schedule is not None:
-        # A checkpoint runs with the stage it was saved in, a final model with the last.
-        samples = checkpoint_sample_count(agent)
+        # A model runs with the stage it was saved in (a checkpoint's or a shipped agent's
+        # sample count); one whose count is unknown with the last.
+        samples = model_sample_count(agent)
         if samples is not None:
             kwargs = schedule.values_at(samples, kwargs, {})[0]
         else:
@@ -123,46 +109,6 @@ def replay_env_kwargs(agent: Path, env_id: str) -> dict:
     for name in TRAINING_ONLY_ENV_KWARGS:
         kwargs.pop(name, None)
     return dict(kwargs, moving_start_prob=0.0)
-
-
-def resolve_agent(agent: str | Path, env_id: str | None) -> tuple[Path, str]:
-    """Accept a model ``.zip`` or an rl-zoo run folder; return (zip path, env id).
-
-    A folder gives its final ``Cassie*-v0.zip``, else (a run still training) its
-    ``best_model.zip``, else its newest ``rl_model_<N>_steps.zip``. The env id is ``env_id``,
-    else the zip's name when it is an env id, else the ``args.yml`` of the run beside it.
-    """
-    from sb3_gaits.warm_start import training_env_id
-
-    agent = Path(agent)
-    if agent.is_dir():
-        zips = sorted(agent.glob("Cassie*-v0.zip"))
-        if env_id is not None:
-            zips = [z for z in zips if z.stem == env_id]
-        checkpoints = sorted(
-            agent.glob("rl_model_*_steps.zip"), key=lambda z: int(z.stem.split("_")[2])
-        )
-        fallbacks = [z for z in (agent / "best_model.zip",) if z.is_file()] + checkpoints[-1:]
-        if not zips and not fallbacks:
-            raise ValueError(
-                f"no agent in {agent}: it holds no Cassie*-v0.zip, best_model.zip or "
-                "rl_model_<N>_steps.zip"
-            )
-        agent = (zips or fallbacks)[0]
-    if not agent.is_file():
-        raise ValueError(f"agent {agent} does not exist")
-    if env_id is None:
-        if agent.stem in gym.registry:
-            env_id = agent.stem
-        else:
-            try:
-                env_id = training_env_id(agent)
-            except ValueError:
-                raise ValueError(
-                    f"cannot tell the env of {agent.name} (no args.yml beside it): pass --env "
-                    "(one of the sb3_gaits ids)"
-                ) from None
-    return agent, env_id
 
 
 def evaluate_agent(

@@ -207,12 +207,8 @@ def run_robustness(
     :param env_kwargs: env keywords replacing the agent's own.
     :param progress: called with each scenario's row as it is measured.
     """
-    from sb3_gaits.evaluation import (
-        find_vecnormalize,
-        make_eval_env,
-        replay_env_kwargs,
-        resolve_agent,
-    )
+    from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
+    from sb3_gaits.run_folder import find_vecnormalize, resolve_agent
     from sb3_gaits.zoo import load_model
 
     if episodes < 1:

@@ -27,14 +27,15 @@ import numpy as np
 
 from sb3_gaits.bar import all_passed, get_bar, verdict_table
 from sb3_gaits.plotting import save_learning_curve
-from sb3_gaits.zoo import (
-    ALGO,
-    REPO_ROOT,
+from sb3_gaits.run_folder import (
+    META_FILES,
     TRAINED_AGENTS,
     checkpoint_stats_path,
-    gait_env_id,
-    load_model,
+    find_vecnormalize,
+    meta_folder,
+    trained_agent_folder,
 )
+from sb3_gaits.zoo import REPO_ROOT, gait_env_id, load_model
 
 DOCS_AGENTS = REPO_ROOT / "docs" / "agents"
 
@@ -48,10 +49,10 @@ class Shipped:
     bar_met: bool
 
 
-def export_agent(checkpoint: Path, env_id: str, dest_root: Path, run_meta: Path | None) -> Path:
-    """Write ``checkpoint`` (with its VecNormalize statistics and the run's configs from
-    ``run_meta``, a folder holding ``config.yml``/``args.yml``) as experiment 1 of ``env_id``
-    under ``dest_root``; an older export of the same env is replaced."""
+def export_agent(checkpoint: Path, env_id: str, dest_root: Path) -> Path:
+    """Write ``checkpoint`` (with its VecNormalize statistics and the ``config.yml`` /
+    ``args.yml`` that describe it, :func:`sb3_gaits.run_folder.meta_folder`) as experiment 1
+    of ``env_id`` under ``dest_root``; an older export of the same env is replaced."""
     stats = checkpoint_stats_path(checkpoint)
     if not stats.is_file():
         raise ValueError(f"{checkpoint} has no VecNormalize statistics beside it ({stats.name})")
@@ -63,18 +64,16 @@ def export_agent(checkpoint: Path, env_id: str, dest_root: Path, run_meta: Path 
         lr=model.lr_schedule(1),
         **policy.optimizer_kwargs,
     )
-    run = dest_root / ALGO / f"{env_id}_1"
+    run = trained_agent_folder(env_id, dest_root)
     if run.exists():
         shutil.rmtree(run)
     (run / env_id).mkdir(parents=True)
     model.save(run / f"{env_id}.zip")
     shutil.copy2(stats, run / env_id / "vecnormalize.pkl")
-    # A snapshot keeps them beside the checkpoint; an rl-zoo run folder in its env subfolder.
-    places = [p for p in (run_meta, checkpoint.parent, checkpoint.parent / env_id) if p]
-    for meta in ("config.yml", "args.yml"):
-        found = [p for p in places if (p / meta).is_file()]
-        if found:
-            shutil.copy2(found[0] / meta, run / env_id / meta)
+    meta = meta_folder(checkpoint, env_id)
+    for name in META_FILES if meta else ():
+        if (meta / name).is_file():
+            shutil.copy2(meta / name, run / env_id / name)
     agent = run / f"{env_id}.zip"
     if (run / env_id / "args.yml").is_file():
         _write_replay_env_kwargs(agent, env_id)
@@ -110,7 +109,7 @@ def save_gif(
     rate, ...), started at rest as in the bar's evaluation."""
     from PIL import Image
 
-    from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, replay_env_kwargs
+    from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
 
     model = load_model(agent, "agent")
     width, height = size
@@ -175,7 +174,7 @@ def ship(
     report = f"{result.table()}\n\n{verdict_table(verdicts)}\n"
     if not met and not force:
         raise ValueError(f"{checkpoint} does not meet the {gait} bar:\n{report}")
-    agent = export_agent(checkpoint, env_id, Path(dest_root), checkpoint.parent)
+    agent = export_agent(checkpoint, env_id, Path(dest_root))
     docs = Path(docs_root) / gait
     docs.mkdir(parents=True, exist_ok=True)
     (docs / "evaluation.txt").write_text(

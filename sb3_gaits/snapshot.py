@@ -16,11 +16,12 @@ logged after it is left out, since a resumed run trains that span again.
 from __future__ import annotations
 
 import csv
-import re
 import shutil
 from pathlib import Path
 
 import numpy as np
+
+from sb3_gaits.run_folder import META_FILES, checkpoint_stats_path, meta_folder, newest_checkpoint
 
 CURVE_BIN = 50_000
 TB_TAGS = (
@@ -35,19 +36,6 @@ TB_TAGS = (
     "gait/force_in_stance",
     "rollout/ep_rew_mean",
 )
-
-
-def latest_checkpoint(run: Path) -> tuple[Path, int]:
-    """The newest ``rl_model_<N>_steps.zip`` of a run, and N."""
-    found = []
-    for path in run.glob("rl_model_*_steps.zip"):
-        match = re.fullmatch(r"rl_model_(\d+)_steps\.zip", path.name)
-        if match:
-            found.append((int(match.group(1)), path))
-    if not found:
-        raise ValueError(f"no rl_model_<N>_steps.zip checkpoint in {run}")
-    steps, path = max(found)
-    return path, steps
 
 
 def monitor_episodes(run: Path) -> np.ndarray:
@@ -121,17 +109,18 @@ def snapshot(
 ) -> Path:
     """Copy the resumable state of ``run`` into ``dest`` (replacing an older snapshot)."""
     run, dest = Path(run), Path(dest)
-    checkpoint, steps = latest_checkpoint(run)
-    stats = checkpoint.with_name(f"rl_model_vecnormalize_{steps}_steps.pkl")
+    checkpoint, steps = newest_checkpoint(run)
+    stats = checkpoint_stats_path(checkpoint)
     dest.mkdir(parents=True, exist_ok=True)
     for old in [*dest.glob("rl_model_*_steps.zip"), *dest.glob("rl_model_vecnormalize_*.pkl")]:
         old.unlink()
     shutil.copy2(checkpoint, dest / checkpoint.name)
     if stats.is_file():
         shutil.copy2(stats, dest / stats.name)
-    for meta in ("args.yml", "config.yml"):
-        for found in run.glob(f"*/{meta}"):
-            shutil.copy2(found, dest / meta)
+    meta = meta_folder(checkpoint)
+    for name in META_FILES if meta else ():
+        if (meta / name).is_file():
+            shutil.copy2(meta / name, dest / name)
     rows = learning_curve(run, Path(tb_dir) if tb_dir else None, offset, until=steps)
     curve = dest / "learning_curve.csv"
     if offset > 0 and curve.is_file():

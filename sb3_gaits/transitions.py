@@ -167,12 +167,8 @@ def run_transitions(
     :param env_kwargs: env keywords replacing the agent's own (``{"physics_dt": "1kHz"}``).
     :param progress: called with each finished episode's index and stretches, if given.
     """
-    from sb3_gaits.evaluation import (
-        find_vecnormalize,
-        make_eval_env,
-        replay_env_kwargs,
-        resolve_agent,
-    )
+    from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
+    from sb3_gaits.run_folder import find_vecnormalize, resolve_agent
     from sb3_gaits.zoo import load_model
 
     if episodes < 1 or seconds <= 0 or not 0 < switch_every[0] <= switch_every[1]:

@@ -46,21 +46,9 @@ from pathlib import Path
 
 import gymnasium as gym
 
-WARM_START_NAME = "rl_model_0_steps.zip"
+from sb3_gaits.run_folder import checkpoint_name, checkpoint_stats_path, training_env_id
 
-
-def training_env_id(agent: Path) -> str:
-    """The env id a checkpoint was trained on, from rl-zoo's ``args.yml`` beside it (a
-    snapshot folder) or in the run folder's ``<env id>/`` subfolder."""
-    from sb3_gaits.zoo import read_zoo_yaml
-
-    for path in (agent.parent / "args.yml", *sorted(agent.parent.glob("*/args.yml"))):
-        if path.is_file() and (env_id := read_zoo_yaml(path).get("env")):
-            return str(env_id)
-    raise ValueError(
-        f"cannot tell which env {agent.name} was trained on (no args.yml beside it): "
-        "pass the source env id"
-    )
+WARM_START_NAME = checkpoint_name(0)
 
 
 def _gait_wrapper(env: gym.Env):
@@ -142,8 +130,6 @@ def _normalized(stats, values, entries: slice):
 
 def _checkpoint_stats(checkpoint: Path, purpose: str) -> Path:
     """The statistics beside ``checkpoint``; ``ValueError`` if either file is missing."""
-    from sb3_gaits.zoo import checkpoint_stats_path
-
     stats_path = checkpoint_stats_path(checkpoint)
     for path in (checkpoint, stats_path):
         if not path.is_file():
@@ -176,7 +162,7 @@ def warm_start(
     import sb3_gaits  # noqa: F401  (registers the envs)
     from sb3_gaits.envs.multi_gait import MultiGaitWrapper
     from sb3_gaits.evaluation import training_env_kwargs
-    from sb3_gaits.zoo import checkpoint_stats_path, load_model
+    from sb3_gaits.zoo import load_model
 
     checkpoint = Path(checkpoint)
     stats_path = _checkpoint_stats(checkpoint, "a warm start")
@@ -254,7 +240,7 @@ def rescale_targets(
 
     from sb3_gaits.envs.cassie import LEG_TARGET_SCALE, leg_target_scale
     from sb3_gaits.evaluation import training_env_kwargs
-    from sb3_gaits.zoo import checkpoint_stats_path, load_model
+    from sb3_gaits.zoo import load_model
 
     checkpoint = Path(checkpoint)
     stats_path = _checkpoint_stats(checkpoint, "rescaling")

@@ -13,23 +13,18 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
-#: The rl-zoo algorithm name our MirrorRecurrentPPO takes over.
-ALGO = "ppo_lstm"
+from sb3_gaits.run_folder import (
+    ALGO,
+    TRAINED_AGENTS,
+    checkpoint_sample_count,
+    checkpoint_stats_path,
+)
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 #: The package's zoo configs (package data, so that a plain ``pip install .`` can train; the
 #: source checkout's top-level ``zoo_configs`` links to them).
 ZOO_CONFIGS = Path(str(importlib.resources.files("sb3_gaits") / "zoo_configs"))
 CONF_FILE = ZOO_CONFIGS / f"{ALGO}.yml"
-#: Where the shipped agents live, in rl-zoo's trained-agents layout.
-TRAINED_AGENTS = REPO_ROOT / "trained_agents"
-
-
-def read_zoo_yaml(path: Path) -> dict:
-    """An rl-zoo ``args.yml`` or ``config.yml`` as a dict (rl-zoo writes them as the (key,
-    value) pairs of an OrderedDict, which only yaml's unsafe loader reads)."""
-    import yaml
-
-    return dict(yaml.load(path.read_text(), Loader=yaml.UnsafeLoader))
 
 
 def load_model(path: str | Path, what: str = "checkpoint"):
@@ -41,23 +36,6 @@ def load_model(path: str | Path, what: str = "checkpoint"):
         return MirrorRecurrentPPO.load(path, device="cpu")
     except Exception as err:  # a truncated or foreign file fails in many different ways
         raise ValueError(f"cannot load {what} {path}: {type(err).__name__}: {err}") from err
-
-
-def checkpoint_stats_path(agent: str | Path) -> Path:
-    """The ``VecNormalize`` statistics saved beside a checkpoint ``rl_model_<N>_steps.zip``."""
-    agent = Path(agent)
-    return agent.with_name(agent.name.replace("rl_model_", "rl_model_vecnormalize_")).with_suffix(
-        ".pkl"
-    )
-
-
-def checkpoint_sample_count(path: str | Path) -> int | None:
-    """The sample count in a checkpoint's name ``rl_model_<N>_steps.zip``; None for other
-    names (a final model)."""
-    import re
-
-    match = re.fullmatch(r"rl_model_(\d+)_steps", Path(path).stem)
-    return int(match[1]) if match else None
 
 
 def _experiment_manager_class():

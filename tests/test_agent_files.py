@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from sb3_gaits.evaluation import find_vecnormalize
+from sb3_gaits.run_folder import find_vecnormalize
 
 
 def _touch(path: Path) -> Path:
@@ -36,7 +36,7 @@ def test_a_run_still_training_resolves_to_its_newest_checkpoint_and_its_env(tmp_
     import pytest
 
     import sb3_gaits  # noqa: F401  (registers the env ids)
-    from sb3_gaits.evaluation import resolve_agent
+    from sb3_gaits.run_folder import resolve_agent
 
     run = tmp_path / "CassieMultiGait-v0_1"
     (run / "CassieMultiGait-v0").mkdir(parents=True)

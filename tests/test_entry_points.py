@@ -397,6 +397,7 @@ def test_snapshot_without_checkpoint(tmp_path, capsys):
 
 def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(trained, tmp_path):
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+    from sb3_gaits.schedule import Schedule
 
     _, trained_run = trained
     # Trained with episodes that start moving: the shipped agent replays from rest.
@@ -416,12 +417,14 @@ def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(traine
     meta = agent.parent / "CassieWalk-v0"
     assert (meta / "vecnormalize.pkl").is_file() and (meta / "config.yml").is_file()
     shipped_args = yaml.load((meta / "args.yml").read_text(), Loader=yaml.UnsafeLoader)
-    # What rl-zoo's enjoy builds the env from: config.yml's env_kwargs, args.yml's, from rest.
+    # What rl-zoo's enjoy builds the env from: config.yml's env_kwargs, args.yml's, the
+    # schedule's stage at the checkpoint's 256 samples, from rest.
+    config = dict(yaml.load((meta / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
+    stage = Schedule.from_config(config["schedule"]).values_at(256, {}, {})[0]
     assert shipped_args["env_kwargs"] == {
-        **dict(yaml.load((meta / "config.yml").read_text(), Loader=yaml.UnsafeLoader))[
-            "env_kwargs"
-        ],
+        **config["env_kwargs"],
         "physics_dt": "1kHz",
+        **stage,
         "moving_start_prob": 0.0,
     }
     assert shipped_args["env"] == "CassieWalk-v0"

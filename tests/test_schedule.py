@@ -184,7 +184,8 @@ def test_train_saves_the_schedule_and_a_resumed_run_continues_it(tmp_path, capsy
 
     from sb3_gaits.cli import main as cli_main
     from sb3_gaits.evaluation import training_env_kwargs
-    from sb3_gaits.zoo import CONF_FILE, read_zoo_yaml
+    from sb3_gaits.run_folder import read_zoo_yaml
+    from sb3_gaits.zoo import CONF_FILE
 
     entry = read_zoo_yaml(CONF_FILE)["CassieWalk-v0"]
     entry["schedule"] = [
@@ -220,7 +221,8 @@ def test_train_rejects_a_bad_schedule_before_training(tmp_path, capsys):
     from conftest import tiny_train_args
 
     from sb3_gaits.cli import main as cli_main
-    from sb3_gaits.zoo import CONF_FILE, read_zoo_yaml
+    from sb3_gaits.run_folder import read_zoo_yaml
+    from sb3_gaits.zoo import CONF_FILE
 
     entry = read_zoo_yaml(CONF_FILE)["CassieWalk-v0"]
     entry["schedule"] = [{"from": 100}, {"from": 50, "hyperparams": {"learning_rate": 1.0e-4}}]
@@ -244,7 +246,8 @@ def test_train_rejects_a_bad_schedule_before_training(tmp_path, capsys):
     ],
 )
 def test_a_shipped_agents_history_ends_in_the_settings_it_shipped_with(history, env_id, samples):
-    from sb3_gaits.zoo import REPO_ROOT, ZOO_CONFIGS, read_zoo_yaml
+    from sb3_gaits.run_folder import read_zoo_yaml
+    from sb3_gaits.zoo import REPO_ROOT, ZOO_CONFIGS
 
     entry = read_zoo_yaml(ZOO_CONFIGS / history)[env_id]
     schedule = Schedule.from_config(entry["schedule"])
@@ -266,7 +269,8 @@ def test_a_shipped_agents_history_ends_in_the_settings_it_shipped_with(history, 
 def test_every_recipe_in_the_zoo_config_is_a_valid_schedule_whose_stages_build():
     """The recommended recipes: each parses, says why at every stage, and (with the model)
     every stage's env kwargs build the env."""
-    from sb3_gaits.zoo import CONF_FILE, read_zoo_yaml
+    from sb3_gaits.run_folder import read_zoo_yaml
+    from sb3_gaits.zoo import CONF_FILE
 
     config = read_zoo_yaml(CONF_FILE)
     recipes = {env_id: entry for env_id, entry in config.items() if entry.get("schedule")}

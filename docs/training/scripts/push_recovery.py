@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 
 import sb3_gaits  # noqa: F401  (registers the envs)
-from sb3_gaits.evaluation import find_vecnormalize, make_eval_env, replay_env_kwargs
+from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
 from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+from sb3_gaits.run_folder import find_vecnormalize
 
 
 def run_episode(model, env, seed: int, push: float, steps: int) -> tuple[int, float, bool]:

@@ -20,7 +20,8 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_gaits  # noqa: F401  (registers the envs)
-from sb3_gaits.evaluation import evaluate_agent, replay_env_kwargs, resolve_agent
+from sb3_gaits.evaluation import evaluate_agent, replay_env_kwargs
+from sb3_gaits.run_folder import resolve_agent
 
 
 def policy_steps_per_second(agent, env_id: str) -> int:
