@@ -17,6 +17,7 @@ from sb3_gaits.zoo import (
     require_trained_agent,
     run_zoo,
     with_defaults,
+    with_replay_env_kwargs,
 )
 
 #: Printed before rl-zoo's own help by ``--help``.
@@ -44,6 +45,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         ],
     )
     require_trained_agent(argv, "sb3_gaits.enjoy")
+    argv = with_replay_env_kwargs(argv)
     run_zoo("enjoy", argv, "sb3_gaits.enjoy")
 
 

@@ -22,6 +22,7 @@ from sb3_gaits.zoo import (
     require_trained_agent,
     run_zoo,
     with_defaults,
+    with_replay_env_kwargs,
 )
 
 #: Printed before rl-zoo's own help by ``--help``.
@@ -51,6 +52,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         ],
     )
     require_trained_agent(argv, "sb3_gaits.record_video")
+    argv = with_replay_env_kwargs(argv)
     run_zoo("record_video", argv, "sb3_gaits.record_video")
 
 

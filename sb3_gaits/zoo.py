@@ -330,6 +330,44 @@ def require_trained_agent(argv: Sequence[str], prog: str) -> None:
     )
 
 
+def with_replay_env_kwargs(argv: Sequence[str]) -> list[str]:
+    """``argv`` of rl-zoo's enjoy or record_video, with the env kwargs the model it will load
+    was trained under put first in ``--env-kwargs`` (the user's own, after them, win).
+
+    rl-zoo builds that env from ``args.yml``'s ``env_kwargs`` alone, which misses the zoo
+    config's and a schedule's; :func:`sb3_gaits.evaluation.replay_env_kwargs` has them all, at
+    the model's sample count, from rest. Left unchanged when the model is not found (rl-zoo
+    then says so)."""
+    from huggingface_sb3 import EnvironmentName
+    from rl_zoo3.utils import get_model_path
+
+    from sb3_gaits.evaluation import replay_env_kwargs
+
+    argv = list(argv)
+    env_id, folder = option_value(argv, "--env"), option_value(argv, "-f", "--folder")
+    if env_id is None or folder is None:
+        return argv
+    checkpoint = option_value(argv, "--load-checkpoint")
+    try:
+        exp_id = int(option_value(argv, "--exp-id") or 0)
+        _, model_path, _ = get_model_path(
+            exp_id,
+            folder,
+            option_value(argv, "--algo") or ALGO,
+            EnvironmentName(env_id),
+            load_best=has_flag(argv, "--load-best"),
+            load_checkpoint=checkpoint,
+            load_last_checkpoint=has_flag(argv, "--load-last-checkpoint"),
+        )
+    except (AssertionError, ValueError):
+        return argv
+    pairs = [f"{k}:{v!r}" for k, v in replay_env_kwargs(Path(model_path), env_id).items()]
+    if "--env-kwargs" in argv:
+        at = argv.index("--env-kwargs") + 1
+        return [*argv[:at], *pairs, *argv[at:]]
+    return [*argv, "--env-kwargs", *pairs] if pairs else argv
+
+
 def command_argv(argv: Sequence[str] | None, prog: str, package_help: str) -> list[str]:
     """The first steps of every wrapped rl-zoo command: ``argv`` (default ``sys.argv[1:]``)
     with ``--help`` answered by ``package_help`` first, ``--gait`` expanded and ``--env``

@@ -121,6 +121,35 @@ def test_train_with_gait_kwargs_and_subprocesses(tmp_path, vec_env):
     assert episodes
 
 
+def test_enjoy_replays_the_env_the_model_was_trained_in(trained):
+    """rl-zoo's enjoy builds its env from args.yml alone; ours puts the zoo config's and the
+    schedule's env kwargs at the model's sample count first, the user's own after them."""
+    from sb3_gaits.evaluation import replay_env_kwargs
+    from sb3_gaits.zoo import with_replay_env_kwargs
+
+    folder, run = trained
+    argv = ["--algo", "ppo_lstm", "--env", "CassieWalk-v0", "-f", str(folder)]
+    expected = replay_env_kwargs(run / "CassieWalk-v0.zip", "CassieWalk-v0")
+    assert expected["period"] == 0.6 and expected["moving_start_prob"] == 0.0  # the recipe
+    out = with_replay_env_kwargs(argv)
+    pairs = out[out.index("--env-kwargs") + 1 :]
+    assert pairs == [f"{k}:{v!r}" for k, v in expected.items()]
+    assert {k: eval(v) for k, v in (p.split(":", 1) for p in pairs)} == expected
+    user = with_replay_env_kwargs([*argv, "--env-kwargs", "period:0.8", "--no-render"])
+    at = user.index("--env-kwargs")
+    assert user[at + 1 : at + 1 + len(pairs)] == pairs and user[-2:] == [
+        "period:0.8",
+        "--no-render",
+    ]
+    checkpoint = with_replay_env_kwargs([*argv, "--load-checkpoint", "128"])
+    assert checkpoint[checkpoint.index("--env-kwargs") + 1 :] == [
+        f"{k}:{v!r}"
+        for k, v in replay_env_kwargs(run / "rl_model_128_steps.zip", "CassieWalk-v0").items()
+    ]
+    missing = [*argv[:-1], str(folder / "nowhere")]
+    assert with_replay_env_kwargs(missing) == missing
+
+
 def test_enjoy_and_stock_enjoy_load_the_agent(trained):
     folder, _ = trained
     cli_main(["enjoy", "--gait", "walk", "-f", str(folder), "-n", "30", "--no-render"])
