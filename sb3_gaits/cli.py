@@ -369,9 +369,14 @@ def build_parser() -> argparse.ArgumentParser:
         description="Copy a single-gait checkpoint so that sb3_gaits.train --gait GAIT -i "
         "DEST/rl_model_0_steps.zip trains it on another gait: the VecNormalize means of the "
         "phase-ratio inputs are shifted so the new gait's ratios normalize as the old one's "
-        "did, and the sample count starts again at 0.",
+        "did (to multi: set to the env's gait draws), or, for a gait with another number of "
+        "phases (walk to skip), the policy gets zero-weight inputs for the new ratios and acts "
+        "as before; the sample count starts again at 0. See sb3_gaits.warm_start.",
     )
-    warm.add_argument("checkpoint", help="rl_model_<N>_steps.zip with its VecNormalize beside it")
+    warm.add_argument(
+        "checkpoint",
+        help="rl_model_<N>_steps.zip with its VecNormalize beside it, or a shipped agent",
+    )
     warm.add_argument("dest", help="folder to write rl_model_0_steps.zip and its statistics to")
     warm.add_argument(
         "--gait", required=True, help="the gait to train next (e.g. hop), or multi (multi-gait)"

@@ -33,6 +33,17 @@ so its ratios vary and a shift of constant statistics is the wrong transformatio
   warm-started policy, on the source gait, acts exactly as the source did (tested), and
   training grows the weights as the ratios start to matter.
 
+A target whose gaits have another number of phases per foot (skip's four against walk's two:
+47 observation entries against 43) has its own ratio inputs. The policy's first LSTM layers
+(actor and critic) get new input weights: the columns of every block the two layouts share
+(the robot's state, the command, the clocks) are copied, the target's ratio columns are zero,
+and what the source's constant ratios added is folded into the bias as above, so that on the
+shared inputs the new policy acts exactly as the source did (tested). The statistics of the
+shared blocks are kept; the new ratio entries get the target gait's ratios as mean and a
+variance of 1, so they normalize to 0 (they are constants of the target gait). The
+optimizer's state is mapped: the Adam moments of the copied columns are kept, those of the
+new columns start at zero, and every other parameter's state is kept as it was.
+
 A multi-gait source is refused: it is resumed with ``-i``, not warm-started.
 
 ``sb3-gaits rescale-targets CHECKPOINT DEST --target-scale ...`` (:func:`rescale_targets`) moves
@@ -72,11 +83,21 @@ def _check_layouts(source_wrapper, target_wrapper) -> None:
         )
     source_layout = source_wrapper.observation_layout
     target_layout = target_wrapper.observation_layout
-    if list(source_layout) != list(target_layout):
+    differing = [
+        name
+        for (name, a), (other, b) in zip(source_layout, target_layout, strict=False)
+        if name != other or a.stop - a.start != b.stop - b.start
+    ]
+    if [n for n, _ in source_layout] != [n for n, _ in target_layout] or set(differing) - {
+        "ratios"
+    }:
         raise ValueError(
-            f"the two gaits' observations differ in layout ({dict(source_layout)} against "
-            f"{dict(target_layout)}): only gaits with the same number of phases per foot can "
-            "share a policy"
+            f"the two gaits' observations differ in layout beyond their phase ratios "
+            f"({source_layout.describe()} against {target_layout.describe()})"
+        )
+    if differing and isinstance(target_wrapper, MultiGaitWrapper):
+        raise ValueError(
+            "a multi-gait target takes two-phase gaits only; its source must be one too"
         )
 
 
@@ -119,6 +140,81 @@ def fold_constant_inputs(model, entries: slice, values) -> None:
                     state[weight][moment][:, entries] = 0.0
 
 
+def _column_map(source_layout, target_layout) -> list[tuple[slice, slice]]:
+    """(source slice, target slice) of every block the two layouts share in size."""
+    return [
+        (a, b)
+        for (_, a), (_, b) in zip(source_layout, target_layout, strict=True)
+        if a.stop - a.start == b.stop - b.start
+    ]
+
+
+def widened_statistics(stats, source_layer, target_layer, target_space) -> None:
+    """Give ``stats`` (a ``VecNormalize``) the target layout, in place: shared blocks keep
+    their mean and variance, the target's ratio entries get its constant ratios as mean and
+    a variance of 1."""
+    import numpy as np
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    old = stats.obs_rms
+    new = RunningMeanStd(shape=target_space.shape)
+    new.count = old.count
+    target_layout = target_layer.observation_layout
+    for a, b in _column_map(source_layer.observation_layout, target_layout):
+        new.mean[b], new.var[b] = old.mean[a], old.var[a]
+    ratios = target_layout["ratios"]
+    new.mean[ratios] = target_layer.gait.ratios.ravel()
+    new.var[ratios] = 1.0
+    stats.obs_rms = new
+    stats.observation_space = target_space
+    assert np.all(np.isfinite(new.mean)) and np.all(new.var > 0)
+
+
+def widened_policy(model, source_layout, target_layout, target_space, source_ratios) -> None:
+    """Give ``model``'s first LSTM layers (actor, critic) the target layout's input size, in
+    place: shared blocks keep their weights, the target's ratio columns are zero, the source
+    ratios' constant contribution (``source_ratios``, normalized) moves into the bias; the
+    optimizer is rebuilt over the new parameters with its state mapped the same way."""
+    import torch as th
+
+    policy = model.policy
+    columns = _column_map(source_layout, target_layout)
+    source_entries = source_layout["ratios"]
+    old_optimizer = policy.optimizer
+    old_params = old_optimizer.param_groups[0]["params"]
+    replaced = {}
+    with th.no_grad():
+        for lstm in (policy.lstm_actor, policy.lstm_critic):
+            old = lstm.weight_ih_l0
+            weight = th.zeros(old.shape[0], target_space.shape[0], dtype=old.dtype)
+            for a, b in columns:
+                weight[:, b] = old[:, a]
+            x = th.as_tensor(source_ratios, dtype=old.dtype)
+            lstm.bias_ih_l0 += old[:, source_entries] @ x
+            lstm.weight_ih_l0 = th.nn.Parameter(weight)
+            lstm.input_size = target_space.shape[0]
+            replaced[id(old)] = lstm.weight_ih_l0
+    state = old_optimizer.state_dict()
+    for index, param in enumerate(old_params):
+        if id(param) in replaced and index in state["state"]:
+            for moment in ("exp_avg", "exp_avg_sq"):
+                if moment in state["state"][index]:
+                    old_moment = state["state"][index][moment]
+                    mapped = th.zeros_like(replaced[id(param)])
+                    for a, b in columns:
+                        mapped[:, b] = old_moment[:, a]
+                    state["state"][index][moment] = mapped
+    new_params = [replaced.get(id(p), p) for p in old_params]
+    policy.optimizer = policy.optimizer_class(
+        new_params, lr=model.lr_schedule(1), **policy.optimizer_kwargs
+    )
+    policy.optimizer.load_state_dict(state)
+    policy.observation_space = model.observation_space = target_space
+    policy.features_extractor._observation_space = target_space
+    policy.features_extractor._features_dim = target_space.shape[0]
+    policy.features_dim = target_space.shape[0]
+
+
 def _normalized(stats, values, entries: slice):
     """``values`` at the observation ``entries``, normalized as ``stats`` normalizes them."""
     import numpy as np
@@ -128,15 +224,19 @@ def _normalized(stats, values, entries: slice):
     return np.clip(scaled, -stats.clip_obs, stats.clip_obs)
 
 
-def _checkpoint_stats(checkpoint: Path, purpose: str) -> Path:
-    """The statistics beside ``checkpoint``; ``ValueError`` if either file is missing."""
-    stats_path = checkpoint_stats_path(checkpoint)
-    for path in (checkpoint, stats_path):
-        if not path.is_file():
-            raise ValueError(
-                f"{path} does not exist ({purpose} needs the checkpoint and its "
-                "VecNormalize statistics, rl_model_vecnormalize_<N>_steps.pkl)"
-            )
+def _checkpoint_stats(checkpoint: Path, purpose: str, env_id: str | None) -> Path:
+    """The statistics of ``checkpoint`` (beside a checkpoint, or in a shipped agent's or a
+    run's ``<env id>/`` folder); ``ValueError`` if either file is missing."""
+    from sb3_gaits.run_folder import find_vecnormalize
+
+    if not checkpoint.is_file():
+        raise ValueError(f"{checkpoint} does not exist")
+    stats_path = find_vecnormalize(checkpoint, env_id or checkpoint.stem)
+    if stats_path is None:
+        raise ValueError(
+            f"{checkpoint_stats_path(checkpoint)} does not exist ({purpose} needs the "
+            "checkpoint and its VecNormalize statistics, rl_model_vecnormalize_<N>_steps.pkl)"
+        )
     return stats_path
 
 
@@ -165,36 +265,44 @@ def warm_start(
     from sb3_gaits.zoo import load_model
 
     checkpoint = Path(checkpoint)
-    stats_path = _checkpoint_stats(checkpoint, "a warm start")
+    stats_path = _checkpoint_stats(checkpoint, "a warm start", source_env_id)
     if target_env_id not in gym.registry:
         raise ValueError(f"unknown env id {target_env_id!r}")
     source_env_id = source_env_id or training_env_id(checkpoint)
     source = gym.make(source_env_id, **training_env_kwargs(checkpoint, source_env_id))
+    source_venv = DummyVecEnv([lambda: source])
     target = DummyVecEnv([lambda: gym.make(target_env_id)])
     try:
-        if source.observation_space != target.observation_space or (
-            source.action_space != target.action_space
-        ):
+        if source.action_space != target.action_space:
             raise ValueError(
-                f"{source_env_id} and {target_env_id} have different observation or action "
-                "spaces: a policy cannot move between them"
+                f"{source_env_id} and {target_env_id} have different action spaces: a policy "
+                "cannot move between them"
             )
-        # Loaded onto the target env (this checks the spaces the statistics were made for).
-        stats = VecNormalize.load(str(stats_path), target)
         source_layer, target_layer = _gait_wrapper(source), _gait_wrapper(target.envs[0])
         _check_layouts(source_layer, target_layer)
-        ratio_entries = target_layer.observation_layout["ratios"]
+        # Loaded onto the source env (this checks the spaces the statistics were made for).
+        stats = VecNormalize.load(str(stats_path), source_venv)
+        source_layout = source_layer.observation_layout
+        target_layout = target_layer.observation_layout
+        ratio_entries = target_layout["ratios"]
+        source_ratios = _normalized(
+            stats, source_layer.gait.ratios.ravel(), source_layout["ratios"]
+        )
+        widen = source.observation_space != target.observation_space
         to_multi_gait = isinstance(target_layer, MultiGaitWrapper)
-        if to_multi_gait:
-            source_ratios = _normalized(stats, source_layer.gait.ratios.ravel(), ratio_entries)
+        if widen:
+            widened_statistics(stats, source_layer, target_layer, target.observation_space)
+        elif to_multi_gait:
             sampled_ratio_statistics(stats, target_layer)
         else:
             shifted_ratio_statistics(stats, source_layer, target_layer)
     finally:
-        source.close()
+        source_venv.close()
         target.close()
     model = load_model(checkpoint)
-    if to_multi_gait:
+    if widen:
+        widened_policy(model, source_layout, target_layout, target.observation_space, source_ratios)
+    elif to_multi_gait:
         fold_constant_inputs(model, ratio_entries, source_ratios)
     model.num_timesteps = 0
     dest = Path(dest)
@@ -243,7 +351,7 @@ def rescale_targets(
     from sb3_gaits.zoo import load_model
 
     checkpoint = Path(checkpoint)
-    stats_path = _checkpoint_stats(checkpoint, "rescaling")
+    stats_path = _checkpoint_stats(checkpoint, "rescaling", source_env_id)
     dest = Path(dest)
     if dest.resolve() == checkpoint.parent.resolve():
         raise ValueError(f"dest {dest} is the checkpoint's own folder: pick another")

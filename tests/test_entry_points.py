@@ -560,6 +560,106 @@ def test_warm_start_moves_a_walk_checkpoint_to_hop(trained, tmp_path):
     assert (logs / "ppo_lstm" / "CassieHop-v0_1" / "rl_model_128_steps.zip").is_file()
 
 
+def _first_value(model, normalized_obs) -> float:
+    """The critic's value of an episode's first observation."""
+    import torch
+
+    lstm = model.policy.lstm_critic
+    zeros = torch.zeros(lstm.num_layers, 1, lstm.hidden_size)
+    with torch.no_grad():
+        obs = torch.as_tensor(normalized_obs, dtype=torch.float32)
+        return model.policy.predict_values(obs, (zeros, zeros), torch.ones(1)).item()
+
+
+def test_warm_start_widens_a_walk_checkpoint_to_skip(trained, tmp_path):
+    """Skip observes 4 phase ratios per foot (47 entries) against walk's 2 (43): the new
+    ratio inputs start at zero weight, so on the same robot states and clocks the skip policy
+    acts, and values, exactly as the walk did; its optimizer state is mapped column by column."""
+    import torch
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    _, run = trained
+    source = run / "rl_model_256_steps.zip"
+    dest = tmp_path / "skip"
+    assert cli_main(["warm-start", str(source), str(dest), "--gait", "skip"]) == 0
+    walk_model = MirrorRecurrentPPO.load(source)
+    skip_model = MirrorRecurrentPPO.load(dest / "rl_model_0_steps.zip")
+    assert skip_model.observation_space.shape == (47,) and skip_model.num_timesteps == 0
+    walk_env = gym.make("CassieWalk-v0", dynamics_randomization=False)
+    skip_env = gym.make("CassieSkip-v0", dynamics_randomization=False)
+    walk_layout = walk_env.get_wrapper_attr("observation_layout")
+    skip_layout = skip_env.get_wrapper_attr("observation_layout")
+    holder = DummyVecEnv([lambda: gym.make("CassieWalk-v0")])
+    walk_stats = VecNormalize.load(str(run / "rl_model_vecnormalize_256_steps.pkl"), holder)
+    skip_holder = DummyVecEnv([lambda: gym.make("CassieSkip-v0")])
+    skip_stats = VecNormalize.load(str(dest / "rl_model_vecnormalize_0_steps.pkl"), skip_holder)
+    skip_ratios = skip_env.get_wrapper_attr("gait").ratios.ravel()
+    np.testing.assert_allclose(skip_stats.obs_rms.mean[skip_layout["ratios"]], skip_ratios)
+    for name in ("pelvis_orientation", "motor_position", "command", "clock"):
+        np.testing.assert_array_equal(
+            skip_stats.obs_rms.var[skip_layout[name]], walk_stats.obs_rms.var[walk_layout[name]]
+        )
+    # The first observations share the robot block and the clocks (offsets 0 and 0.5 both).
+    walk_obs, _ = walk_env.reset(seed=2)
+    skip_obs, _ = skip_env.reset(seed=2)
+    shared = slice(0, walk_layout["ratios"].start)
+    np.testing.assert_array_equal(walk_obs[shared], skip_obs[shared])
+    np.testing.assert_array_equal(walk_obs[walk_layout["clock"]], skip_obs[skip_layout["clock"]])
+    walk_state = skip_state = None
+    start = np.ones(1, dtype=bool)
+    for _ in range(15):  # the walk's states, each also seen as a skip observation
+        skip_obs = np.concatenate([walk_obs[shared], skip_ratios, walk_obs[walk_layout["clock"]]])
+        walk_norm = walk_stats.normalize_obs(walk_obs[None])
+        skip_norm = skip_stats.normalize_obs(skip_obs[None].astype(np.float32))
+        walk_action, walk_state = walk_model.predict(walk_norm, walk_state, start, True)
+        skip_action, skip_state = skip_model.predict(skip_norm, skip_state, start, True)
+        np.testing.assert_allclose(skip_action, walk_action, atol=5e-5)
+        if start[0]:  # and the critic values the first state alike
+            values = [
+                _first_value(m, o) for m, o in ((walk_model, walk_norm), (skip_model, skip_norm))
+            ]
+            assert values[0] == pytest.approx(values[1], abs=1e-4)
+        walk_obs, _, terminated, truncated, _ = walk_env.step(walk_action[0])
+        start = np.zeros(1, dtype=bool)
+        assert not (terminated or truncated)
+    # Adam's moments: the shared columns kept, the new ratio columns zero.
+    for lstm in ("lstm_actor", "lstm_critic"):
+        old = getattr(walk_model.policy, lstm).weight_ih_l0
+        new = getattr(skip_model.policy, lstm).weight_ih_l0
+        assert torch.equal(new[:, skip_layout["ratios"]], torch.zeros_like(new[:, :8]))
+        old_state = walk_model.policy.optimizer.state[old]
+        new_state = skip_model.policy.optimizer.state[new]
+        for moment in ("exp_avg", "exp_avg_sq"):
+            assert torch.equal(new_state[moment][:, shared], old_state[moment][:, shared])
+            assert not new_state[moment][:, skip_layout["ratios"]].any()
+    # And skip training goes on from it.
+    logs = tmp_path / "logs"
+    new_ckpt = dest / "rl_model_0_steps.zip"
+    cli_main(
+        tiny_train_args("CassieSkip-v0", 128, str(logs), "--save-freq", "128", "-i", str(new_ckpt))
+    )
+    assert (logs / "ppo_lstm" / "CassieSkip-v0_1" / "rl_model_128_steps.zip").is_file()
+
+
+def test_warm_start_takes_a_shipped_agent(tmp_path):
+    """A shipped agent keeps its statistics in ``<env id>/vecnormalize.pkl``, not beside it."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from sb3_gaits.run_folder import TRAINED_AGENTS, trained_agent_model
+
+    walk = trained_agent_model("CassieWalk-v0", TRAINED_AGENTS)
+    assert cli_main(["warm-start", str(walk), str(tmp_path), "--gait", "skip"]) == 0
+    holder = DummyVecEnv([lambda: gym.make("CassieSkip-v0")])
+    stats = VecNormalize.load(str(tmp_path / "rl_model_vecnormalize_0_steps.pkl"), holder)
+    shipped = VecNormalize.load(
+        str(walk.parent / "CassieWalk-v0" / "vecnormalize.pkl"),
+        DummyVecEnv([lambda: gym.make("CassieWalk-v0")]),
+    )
+    np.testing.assert_array_equal(stats.obs_rms.mean[:37], shipped.obs_rms.mean[:37])
+
+
 def test_warm_start_refuses_what_it_cannot_move(trained, tmp_path, capsys):
     from sb3_gaits.warm_start import warm_start
 
