@@ -4,16 +4,17 @@ Per gait: the commanded speeds it is evaluated at and the limits on the rows tha
 :func:`sb3_gaits.evaluation.evaluate_agent` returns (dynamics randomization on, five 10-second
 episodes per speed). ``sb3-gaits evaluate --bar walk`` prints the verdict of each criterion.
 
-| criterion | walk | hop | run | gallop | stand |
-| --- | --- | --- | --- | --- | --- |
-| commanded vx (m/s) | 0.5, 1.0, 1.5 | 0.0, 0.5 | 1.5, 2.0 | 0.5, 1.0 | 0.0 |
-| falls | none | none | none | none | none |
-| mean abs(vx - command) | <= 0.15 m/s | <= 0.15 m/s | <= 0.2 m/s | <= 0.15 m/s | |
-| contact agreement, each foot | >= 0.9 | >= 0.9 | >= 0.9 | >= 0.85 | |
-| left-right phase offset | 0.5 +- 0.1 | 0.0 +- 0.1 | 0.5 +- 0.1 | 0.75 +- 0.1 | |
-| duty factor, each foot | within 0.1 of commanded | same | same | same | >= 0.98 |
-| cycles with a flight phase | | every cycle | >= 90% | | |
-| mean horizontal pelvis speed | | | | | <= 0.05 m/s |
+| criterion | walk | hop | run | gallop | stand | skip |
+| --- | --- | --- | --- | --- | --- | --- |
+| commanded vx (m/s) | 0.5, 1.0, 1.5 | 0.0, 0.5 | 1.5, 2.0 | 0.5, 1.0 | 0.0 | 0.5, 1.0 |
+| falls | none | none | none | none | none | none |
+| mean abs(vx - command) | <= 0.15 m/s | <= 0.15 m/s | <= 0.2 m/s | <= 0.15 m/s | | <= 0.15 m/s |
+| contact agreement, each foot | >= 0.9 | >= 0.9 | >= 0.9 | >= 0.85 | | >= 0.9 |
+| left-right phase offset | 0.5 +- 0.1 | 0.0 +- 0.1 | 0.5 +- 0.1 | 0.75 +- 0.1 | | 0.5 +- 0.1 |
+| duty factor, each foot | within 0.1 of commanded | same | same | same | >= 0.98 | same |
+| cycles with a flight phase | | every cycle | >= 90% | | | |
+| mean horizontal pelvis speed | | | | | <= 0.05 m/s | |
+| cycles with the commanded touchdowns, each foot | | | | | | >= 90% (two) |
 
 Offsets are (theta_left - theta_right) mod 1, as ``info["commanded_offset"]``: the gallop
 preset's theta_right of 0.25 is an offset of 0.75. A criterion set to None is not checked.
@@ -45,6 +46,8 @@ class FidelityBar:
         every cycle).
     :param min_duty: smallest per-foot share of steps in contact.
     :param max_horizontal_speed: largest mean horizontal pelvis speed, m/s.
+    :param min_touchdown_match: smallest per-foot share of complete cycles with exactly the
+        commanded number of touchdowns (:meth:`GaitSpec.touchdowns_per_cycle`).
     """
 
     gait: str
@@ -57,6 +60,7 @@ class FidelityBar:
     min_flight_share: float | None = None
     min_duty: float | None = None
     max_horizontal_speed: float | None = None
+    min_touchdown_match: float | None = None
 
     def check(self, rows: Sequence[dict]) -> list[tuple[str, bool, str]]:
         """(criterion, passed, measured) for every criterion and commanded speed in ``rows``;
@@ -98,6 +102,17 @@ class FidelityBar:
             if self.min_duty is not None:
                 checks.append(
                     (f"in contact {foot} >= {self.min_duty}", duty, duty >= self.min_duty, "{:.3f}")
+                )
+            if self.min_touchdown_match is not None:
+                match, low = row[f"touchdown_match_{foot}"], self.min_touchdown_match
+                wanted = row["commanded_touchdowns"]
+                checks.append(
+                    (
+                        f"{wanted:g} touchdowns {foot} in >= {low:.0%} of cycles",
+                        match,
+                        match >= low,
+                        "{:.2f}",
+                    )
                 )
         if self.offset is not None:
             offset = row["phase_offset"]
@@ -149,6 +164,7 @@ BARS: dict[str, FidelityBar] = {
         min_duty=0.98,
         max_horizontal_speed=0.05,
     ),
+    "skip": FidelityBar("skip", speeds=(0.5, 1.0), offset=0.5, min_touchdown_match=0.9),
 }
 
 

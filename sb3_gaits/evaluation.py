@@ -44,6 +44,8 @@ TABLE_COLUMNS = [
     ("phase_offset", "offset", "{:.3f}"),
     ("commanded_offset", "offset cmd", "{:.3f}"),
     ("flight_share", "flight", "{:.2f}"),
+    ("touchdowns_left", "TD/cyc L", "{:.2f}"),
+    ("touchdowns_right", "TD/cyc R", "{:.2f}"),
     ("force_in_swing", "F swing N", "{:.0f}"),
     ("force_in_stance", "F stance N", "{:.0f}"),
 ]
@@ -234,7 +236,8 @@ def _run_episode(
 def _summarize(spec: GaitSpec, vx: float, records: list[GaitRecord]) -> dict:
     offset = spec.phase_offset
     duty = spec.duty_factor()
-    metrics = [gait_fidelity(r, offset, duty) for r in records]
+    touchdowns = spec.touchdowns_per_cycle()
+    metrics = [gait_fidelity(r, offset, duty, touchdowns) for r in records]
     row = {"gait": spec.name, "vx": vx, "episodes": len(records)}
     for key in metrics[0]:
         values = [m[key] for m in metrics if np.isfinite(m[key])]
@@ -244,6 +247,7 @@ def _summarize(spec: GaitSpec, vx: float, records: list[GaitRecord]) -> dict:
     row["fall_rate"] = row.pop("fell")
     row["commanded_offset"] = float(offset)
     row["commanded_duty"] = float(np.mean(duty))
+    row["commanded_touchdowns"] = float(np.mean(touchdowns))
     return row
 
 

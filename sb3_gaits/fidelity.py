@@ -13,6 +13,8 @@ From per-step records of cycle time, measured foot contact and the commanded sch
   times are averaged on the circle and subtracted;
 - **flight share**: the share of complete cycles with at least one step where neither foot
   is down;
+- **touchdowns per cycle** per foot: the mean number of touchdowns in a complete cycle, and
+  the share of complete cycles with exactly the commanded number (skip: two per foot);
 - **force in swing / in stance**: the mean contact force on a foot (N) over the steps its
   schedule says swing, and over those it says stance. Contact agreement only moves once a
   foot leaves the ground; these show the weight shift that comes before (a standing robot
@@ -90,13 +92,18 @@ class GaitRecord:
 
 
 def gait_fidelity(
-    record: GaitRecord, commanded_offset: float, commanded_duty: NDArray
+    record: GaitRecord,
+    commanded_offset: float,
+    commanded_duty: NDArray,
+    commanded_touchdowns: NDArray | None = None,
 ) -> dict[str, float]:
     """Fidelity metrics of one episode (see the module docstring).
 
     :param record: the episode.
     :param commanded_offset: (theta_left - theta_right) mod 1 of the commanded gait.
     :param commanded_duty: commanded duty factor of the (left, right) foot.
+    :param commanded_touchdowns: commanded touchdowns per cycle of each foot
+        (:meth:`GaitSpec.touchdowns_per_cycle`); default one each.
     """
     phi = np.asarray(record.phi)
     contact = np.asarray(record.contact, dtype=bool).reshape(-1, 2)
@@ -112,6 +119,11 @@ def gait_fidelity(
     force = np.asarray(record.foot_force, dtype=np.float64).reshape(-1, 2)
     cycles = complete_cycles(phi)
     flight = [bool(np.any(~contact[c].any(axis=1))) for c in cycles]
+    # A touchdown belongs to the cycle of the step whose contact it starts.
+    touchdown = np.zeros_like(contact)
+    touchdown[1:] = contact[1:] & ~contact[:-1]
+    counts = np.array([touchdown[c].sum(axis=0) for c in cycles]).reshape(-1, 2)
+    wanted = np.ones(2) if commanded_touchdowns is None else np.asarray(commanded_touchdowns)
     return {
         "steps": float(len(phi)),
         "fell": float(record.fell),
@@ -130,6 +142,10 @@ def gait_fidelity(
             circular_distance(offset, commanded_offset) if np.isfinite(offset) else float("nan")
         ),
         "flight_share": float(np.mean(flight)) if flight else float("nan"),
+        "touchdowns_left": _mean_or_nan(counts[:, 0]),
+        "touchdowns_right": _mean_or_nan(counts[:, 1]),
+        "touchdown_match_left": _mean_or_nan(counts[:, 0] == wanted[0]),
+        "touchdown_match_right": _mean_or_nan(counts[:, 1] == wanted[1]),
         "force_in_swing": _mean_or_nan(force[~expected]),
         "force_in_stance": _mean_or_nan(force[expected]),
     }

@@ -64,8 +64,11 @@ def test_hop_offset_is_measured_on_the_circle_and_needs_flight():
 
 
 def test_unknown_bar_names_the_choices():
-    with pytest.raises(ValueError, match=r"\['gallop', 'hop', 'run', 'stand', 'walk'\]"):
-        get_bar("skip")
+    with pytest.raises(
+        ValueError,
+        match=r"no fidelity bar for 'trot'.*\['gallop', 'hop', 'run', 'skip', 'stand', 'walk'\]",
+    ):
+        get_bar("trot")
 
 
 def test_run_needs_flight_in_nine_cycles_of_ten_and_allows_a_larger_speed_error():
@@ -122,3 +125,18 @@ def test_stand_checks_contact_and_stillness_only():
     assert not stand.met([{**still, "duty_factor_right": 0.97}])
     assert not stand.met([{**still, "horizontal_speed": 0.06}])
     assert not stand.met([{**still, "fall_rate": 0.2}])
+
+
+def test_skip_needs_two_touchdowns_per_foot_in_nine_cycles_of_ten():
+    skip = get_bar("skip")
+    rows = [
+        row(vx, phase_offset=0.5, touchdown_match_left=0.95, touchdown_match_right=0.9)
+        | {"commanded_touchdowns": 2.0}
+        for vx in (0.5, 1.0)
+    ]
+    verdicts = skip.check(rows)
+    assert skip.met(rows) and any(
+        "2 touchdowns left in >= 90% of cycles" in n for n, _, _ in verdicts
+    )
+    assert not skip.met([{**r, "touchdown_match_right": 0.85} for r in rows])
+    assert not skip.met([{**r, "touchdown_match_left": math.nan} for r in rows])

@@ -89,3 +89,45 @@ def test_a_schedule_without_swing_has_no_swing_load():
     stand = make_gait("stand")
     m = metrics_of(stand, lambda s: s, lambda s: np.full(2, 165.0))
     assert np.isnan(m["force_in_swing"]) and m["force_in_stance"] == 165.0
+
+
+def test_touchdowns_per_cycle_of_the_presets():
+    expected = {"stand": 0, "walk": 1, "run": 1, "hop": 1, "gallop": 1, "skip": 2}
+    for name, touchdowns in expected.items():
+        assert make_gait(name).touchdowns_per_cycle().tolist() == [touchdowns, touchdowns], name
+
+
+def test_a_skip_on_schedule_touches_down_twice_a_cycle_and_a_walk_pattern_once():
+    skip = make_gait("skip")
+    on_schedule = metrics_of_touchdowns(skip, lambda s: s)
+    assert on_schedule["touchdowns_left"] == on_schedule["touchdowns_right"] == 2.0
+    assert on_schedule["touchdown_match_left"] == on_schedule["touchdown_match_right"] == 1.0
+    assert on_schedule["phase_offset_error"] < 0.03
+    # Feet that walk at the skip's cadence step once a cycle: never a match.
+    walk = make_gait("walk")
+    once = metrics_of_touchdowns(skip, lambda s, phi: walk.expected_stance(phi))
+    assert once["touchdowns_left"] == once["touchdowns_right"] == 1.0
+    assert once["touchdown_match_left"] == once["touchdown_match_right"] == 0.0
+
+
+def metrics_of_touchdowns(gait, contact_of, steps=400, dt=0.025):
+    """Metrics of an episode whose contacts are ``contact_of(stance[, phi])``."""
+    record = GaitRecord()
+    for step in range(steps):
+        phi = (step * dt / gait.period) % 1.0
+        stance = gait.expected_stance(phi)
+        try:
+            contact = contact_of(stance, phi)
+        except TypeError:
+            contact = contact_of(stance)
+        record.add(
+            {
+                "phi": phi,
+                "foot_contact": contact,
+                "expected_stance": stance,
+                "pelvis_velocity": np.zeros(3),
+                "command": np.zeros(2),
+                "foot_force": np.zeros((2, 3)),
+            }
+        )
+    return gait_fidelity(record, gait.phase_offset, gait.duty_factor(), gait.touchdowns_per_cycle())

@@ -256,6 +256,16 @@ class GaitSpec:
         """Commanded share of the cycle in stance, per foot, shape (2,)."""
         return 1.0 - np.array([sum(p.length for p in seq if p.is_swing) for seq in self.phases])
 
+    def touchdowns_per_cycle(self) -> NDArray[np.int64]:
+        """Commanded touchdowns of each foot per cycle, shape (2,): its stance phases that
+        follow a swing (walk 1, skip 2, stand 0)."""
+        return np.array(
+            [
+                sum(p.is_swing and not seq[(i + 1) % len(seq)].is_swing for i, p in enumerate(seq))
+                for seq in self.phases
+            ]
+        )
+
     def mirrored(self) -> GaitSpec:
         """The left-right mirror image: the feet swap their phases and offsets."""
         return GaitSpec(
