@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from sb3_gaits.rewards.gait import GAITS, make_gait
 
@@ -86,6 +87,13 @@ def _transitions(args: argparse.Namespace) -> int:
         print(f"sb3-gaits transitions: {err}", file=sys.stderr)
         return 2
     print(result.to_json() if args.json else result.text())
+    if args.diagram:
+        from sb3_gaits.plotting import save_figure
+        from sb3_gaits.transitions import gait_diagram_figure
+
+        title = f"{Path(args.agent).name}: episode 1 (seed {args.seed})"
+        path = save_figure(gait_diagram_figure(result.timelines[0], title), args.diagram)
+        print(f"wrote {path}", file=sys.stderr)
     return 0 if result.met() else 1
 
 
@@ -317,6 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     trans.add_argument("--seed", type=int, default=0, help="first episode's seed (default: 0)")
     trans.add_argument("--json", action="store_true", help="print the table as JSON")
+    trans.add_argument(
+        "--diagram", help="write the first episode's gait diagram (contacts under the schedule)"
+    )
     _add_env_kwargs(trans)
     trans.set_defaults(handler=_transitions)
 

@@ -66,13 +66,32 @@ class Stretch:
 
 
 @dataclass
+class Timeline:
+    """Every step of one episode: time (s, at the step's end), the gait in force, each foot's
+    measured contact and commanded stance; what :func:`gait_diagram_figure` draws."""
+
+    times: list[float] = field(default_factory=list)
+    gaits: list[str] = field(default_factory=list)
+    contact: list[tuple[bool, bool]] = field(default_factory=list)
+    expected_stance: list[tuple[bool, bool]] = field(default_factory=list)
+
+    def add(self, t: float, gait: str, info: dict) -> None:
+        self.times.append(t)
+        self.gaits.append(gait)
+        self.contact.append(tuple(np.asarray(info["foot_contact"], dtype=bool).tolist()))
+        self.expected_stance.append(tuple(np.asarray(info["expected_stance"], dtype=bool).tolist()))
+
+
+@dataclass
 class TransitionResult:
-    """Every stretch of every episode, and the 5 x 5 summary."""
+    """Every stretch of every episode, and the 5 x 5 summary; ``timelines`` holds every
+    episode step by step."""
 
     stretches: list[Stretch]
     settle_after: float
     threshold: float
     cycle_steps: dict[str, int]
+    timelines: list[Timeline] = field(default_factory=list)
 
     def table(self) -> dict[str, dict[str, dict[str, float]]]:
         """``table[from][to]`` = {"agreement", "settling_time", "count", "falls"}."""
@@ -182,6 +201,7 @@ def run_transitions(
     stats = find_vecnormalize(agent, env_id)
     rng = np.random.default_rng(seed)
     stretches: list[Stretch] = []
+    timelines: list[Timeline] = []
     policy_rate = 40.0
     for episode in range(episodes):
         first = str(rng.choice(MULTI_GAIT_NAMES))
@@ -195,24 +215,30 @@ def run_transitions(
         }
         env = make_eval_env(env_id, kwargs, stats)
         policy_rate = float(env.get_attr("metadata")[0]["render_fps"])
-        found = _run_episode(model, env, rng, first, seconds, switch_every, seed + episode)
+        timeline = Timeline()
+        found = _run_episode(
+            model, env, rng, first, seconds, switch_every, seed + episode, timeline
+        )
         env.close()
         stretches += found
+        timelines.append(timeline)
         if progress is not None:
             progress(episode, found)
     cycle_steps = {
         g: max(1, round(multi_gait_spec(g).period * policy_rate)) for g in MULTI_GAIT_NAMES
     }
-    return TransitionResult(stretches, settle_after, threshold, cycle_steps)
+    return TransitionResult(stretches, settle_after, threshold, cycle_steps, timelines)
 
 
 def _draw_command(rng: np.random.Generator, gait: str) -> float:
     return float(rng.uniform(*COMMAND_RANGES[gait]))
 
 
-def _run_episode(model, env, rng, first, seconds, switch_every, seed) -> list[Stretch]:
+def _run_episode(
+    model, env, rng, first, seconds, switch_every, seed, timeline: Timeline
+) -> list[Stretch]:
     """One episode of switches; its stretches (the first gait's own stretch is not a
-    transition and is left out)."""
+    transition and is left out), every step also added to ``timeline``."""
     env.seed(seed)
     obs = env.reset()
     state, start = None, np.ones(1, dtype=bool)
@@ -231,6 +257,7 @@ def _run_episode(model, env, rng, first, seconds, switch_every, seed) -> list[St
         start = done
         info = infos[0]
         t += info["dt"]
+        timeline.add(t, gait, info)
         if stretches:
             stretches[-1].times.append(t)
             stretches[-1].agreement.append(
@@ -241,3 +268,49 @@ def _run_episode(model, env, rng, first, seconds, switch_every, seed) -> list[St
                 stretches[-1].fell = True
             break
     return stretches
+
+
+def gait_diagram_figure(timeline: Timeline, title: str = ""):
+    """A gait diagram of one episode: per foot, the commanded stance (pale) and the measured
+    contact (dark) over time, the gait in force written above each stretch."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.asarray(timeline.times)
+    if t.size == 0:
+        raise ValueError("the episode has no steps to draw")
+    dt = np.diff(t, prepend=0.0)
+    start = t - dt
+    contact = np.asarray(timeline.contact, dtype=bool).reshape(-1, 2)
+    expected = np.asarray(timeline.expected_stance, dtype=bool).reshape(-1, 2)
+    fig, ax = plt.subplots(figsize=(12, 2.6))
+    for row in range(2):  # left foot above, right below
+        y = 1 - row
+        for mask, height, color, label in (
+            (expected[:, row], 0.8, "#cfe0f5", "commanded stance"),
+            (contact[:, row], 0.4, "#1f3f7a", "measured contact"),
+        ):
+            spans = [(s, d) for s, d, m in zip(start, dt, mask, strict=True) if m]
+            ax.broken_barh(
+                spans, (y - height / 2, height), color=color, label=label if row == 0 else None
+            )
+    gaits = timeline.gaits
+    changes = [0] + [i for i in range(1, len(gaits)) if gaits[i] != gaits[i - 1]]
+    for k, i in enumerate(changes):
+        end = t[changes[k + 1] - 1] if k + 1 < len(changes) else t[-1]
+        if i > 0:
+            ax.axvline(start[i], color="k", lw=1)
+        ax.text((start[i] + end) / 2, 1.55, gaits[i], ha="center", va="bottom")
+    ax.set(
+        xlim=(0, t[-1]),
+        ylim=(-0.6, 1.9),
+        yticks=[1, 0],
+        yticklabels=["left foot", "right foot"],
+        xlabel="time (s)",
+        title=title,
+    )
+    ax.legend(loc="upper right", bbox_to_anchor=(1.0, -0.25), ncol=2, frameon=False)
+    fig.tight_layout()
+    return fig

@@ -813,7 +813,7 @@ def test_rescale_targets_refuses_bad_input(trained, tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-def test_transitions_command_measures_every_switch(trained, capsys):
+def test_transitions_command_measures_every_switch(trained, capsys, tmp_path):
     _, run = trained
     code = cli_main(
         [
@@ -827,10 +827,13 @@ def test_transitions_command_measures_every_switch(trained, capsys):
             "0.3",
             "0.4",
             "--json",
+            "--diagram",
+            str(tmp_path / "diagram.png"),
         ]
     )
     captured = capsys.readouterr()
     out = json.loads(captured.out)
+    assert (tmp_path / "diagram.png").stat().st_size > 1000
     assert code == (0 if out["bar_met"] else 1)
     assert "episode 2/2" in captured.err
     assert out["transitions"] >= 2

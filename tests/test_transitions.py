@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from sb3_gaits.transitions import Stretch, TransitionResult
+from sb3_gaits.transitions import Stretch, Timeline, TransitionResult, gait_diagram_figure
 
 
 def stretch(source, target, agreement, start=3.0, dt=0.025, fell=False):
@@ -42,3 +42,20 @@ def test_table_and_bar():
     assert table["hop"]["run"]["falls"] == 1
     assert result.falls() == 1 and not result.met()
     assert "3 transitions, 1 falls" in result.text()
+
+
+def test_the_gait_diagram_labels_each_gait_and_marks_each_switch():
+    timeline = Timeline()
+    for k in range(120):  # 1.5 s of walk, then 1.5 s of hop
+        gait = "walk" if k < 60 else "hop"
+        stance = (k % 24 < 14, (k + 12) % 24 < 14) if gait == "walk" else (k % 24 < 12,) * 2
+        info = {"foot_contact": stance, "expected_stance": stance}
+        timeline.add(0.025 * (k + 1), gait, info)
+    fig = gait_diagram_figure(timeline, "test")
+    axis = fig.axes[0]
+    assert [t.get_text() for t in axis.texts] == ["walk", "hop"]
+    switches = [line.get_xdata()[0] for line in axis.lines]
+    assert switches == [pytest.approx(1.5)]
+    assert [label.get_text() for label in axis.get_yticklabels()] == ["left foot", "right foot"]
+    with pytest.raises(ValueError, match="no steps"):
+        gait_diagram_figure(Timeline())
