@@ -70,6 +70,40 @@ def test_the_drawn_ranges_hold_every_preset_and_its_bar_speeds():
 
 
 @needs_model
+def test_offset_probs_set_the_share_of_each_offset_and_the_default_draws_as_before():
+    from collections import Counter
+
+    default = gym.make("CassieMultiGait-v0").get_wrapper_attr("sample_gait").__self__
+    rng = np.random.default_rng(5)
+    # The default draws one integer for the offset kind, as earlier versions did.
+    expected = []
+    for _ in range(50):
+        standing = rng.random() < default.stand_prob
+        rng.uniform(*(default.stand_swing_range if standing else default.swing_range))
+        kind = rng.integers(3)
+        expected.append((0.0, 0.5, rng.uniform(0.0, 0.5))[kind])
+        rng.uniform(*default.period_range)
+    rng = np.random.default_rng(5)
+    drawn = [default.sample_gait(rng).offsets[1] for _ in range(50)]
+    np.testing.assert_allclose(drawn, expected)
+    hoppy = (
+        gym.make("CassieMultiGait-v0", multi_gait_kwargs={"offset_probs": (0.6, 0.2, 0.2)})
+        .get_wrapper_attr("sample_gait")
+        .__self__
+    )
+    rng = np.random.default_rng(0)
+    offsets = Counter(float(hoppy.sample_gait(rng).offsets[1]) in (0.0, 0.5) for _ in range(3000))
+    kinds = Counter(
+        round(float(g.offsets[1]), 6) for g in (hoppy.sample_gait(rng) for _ in range(3000))
+    )
+    assert kinds[0.0] / 3000 == pytest.approx(0.6, abs=0.03)
+    assert kinds[0.5] / 3000 == pytest.approx(0.2, abs=0.03)
+    assert offsets[False] / 3000 == pytest.approx(0.2, abs=0.03)
+    with pytest.raises(ValueError, match="offset_probs must be 3 probabilities"):
+        gym.make("CassieMultiGait-v0", multi_gait_kwargs={"offset_probs": (0.5, 0.5, 0.5)})
+
+
+@needs_model
 def test_drawn_commands_follow_the_family():
     env = gym.make("CassieMultiGait-v0")
     layout = env.get_wrapper_attr("observation_layout")

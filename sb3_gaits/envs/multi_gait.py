@@ -98,7 +98,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     | parameter | distribution |
     | --- | --- |
     | swing ratio | U(``stand_swing_range``) with ``stand_prob``, else U(``swing_range``) |
-    | offsets | theta_left 0; theta_right 0, 0.5 or U(0, 0.5), a third each |
+    | offsets | theta_left 0; theta_right 0, 0.5 or U(0, 0.5), by ``offset_probs`` |
     | period | U(``period_range``) s |
     | command | vx ~ U(:data:`FAMILY_FORWARD_SPEEDS` of :func:`gait_family`), vy as the inner env |
 
@@ -124,6 +124,9 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     :param stand_prob: share of gaits drawn from the standing region.
     :param switch_prob: per-step probability of drawing a new gait mid-episode.
     :param period_range: cycle periods drawn, s (the presets use 0.6 s, standing 0.8 s).
+    :param offset_probs: probabilities of theta_right 0 (hop), 0.5 (walk, run) and U(0, 0.5)
+        (gallop and the gaits between), summing to 1; None draws each a third of the time
+        (the draws of earlier versions, number for number).
     :param kappa: Von Mises concentration.
     :param random_start_phase: start each episode at a random cycle time.
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
@@ -141,6 +144,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         stand_prob: float = 0.15,
         switch_prob: float = 1.0 / 200.0,
         period_range: tuple[float, float] = (0.6, 0.8),
+        offset_probs: tuple[float, float, float] | None = None,
         kappa: float = DEFAULT_KAPPA,
         random_start_phase: bool = True,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
@@ -156,6 +160,14 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
                     f"{name} must be (low, high) with {lowest:g} < low <= high < {highest:g}, "
                     f"got {(low, high)}"
                 )
+        if offset_probs is not None:
+            offset_probs = tuple(float(p) for p in offset_probs)
+            if len(offset_probs) != 3 or min(offset_probs) < 0 or abs(sum(offset_probs) - 1) > 1e-6:
+                raise ValueError(
+                    "offset_probs must be 3 probabilities (theta_right 0, 0.5, U(0, 0.5)) "
+                    f"summing to 1, got {offset_probs!r}"
+                )
+        self.offset_probs = offset_probs
         self.fixed_gait = None if gait is None else multi_gait_spec(gait)
         self.swing_range = swing_range
         self.stand_swing_range = stand_swing_range
@@ -187,7 +199,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         """One draw of the training distribution (see the class docstring)."""
         standing = rng.random() < self.stand_prob
         swing = rng.uniform(*(self.stand_swing_range if standing else self.swing_range))
-        kind = rng.integers(3)
+        kind = rng.integers(3) if self.offset_probs is None else rng.choice(3, p=self.offset_probs)
         theta_right = (0.0, 0.5, rng.uniform(0.0, 0.5))[kind]
         period = rng.uniform(*self.period_range)
         return two_beat_gait(
