@@ -298,3 +298,13 @@ def test_progress_lines_count_samples_at_rollout_ends(vec_env):
     ]
     assert all(rate > 0 for rate in rates)
     assert "ETA 0:00:00" in lines[-1]
+
+
+@pytest.mark.parametrize("policy", ["MlpLstmPolicy", RecurrentActorCriticPolicy])
+def test_the_algorithm_takes_only_its_own_policy_and_says_so_before_building(policy):
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    with pytest.raises(
+        ValueError, match="trains PDGainLstmPolicy .*valid aliases: PDGainLstmPolicy"
+    ):
+        MirrorRecurrentPPO(policy, "CartPole-v1")

@@ -78,7 +78,8 @@ class MirrorRecurrentPPO(RecurrentPPO):
       rollout would otherwise compare two different memories). Gradients flow through both
       branches, or (``mirror_gradient=False``) through the unmirrored one only.
 
-    :param policy: policy class or alias (``"PDGainLstmPolicy"``, or the stock recurrent ones).
+    :param policy: ``"PDGainLstmPolicy"`` or that class (or a subclass): the rollouts step its
+        actor alone and the update runs its LSTMs over whole trajectories.
     :param env: the environment (a VecEnv or an env id).
     :param learning_rate: learning rate or schedule (paper: 1e-4).
     :param n_steps: rollout steps per env per update (paper: 50,000 samples in all).
@@ -109,10 +110,7 @@ class MirrorRecurrentPPO(RecurrentPPO):
     :param _init_setup_model: build the networks now.
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        **RecurrentPPO.policy_aliases,
-        "PDGainLstmPolicy": PDGainLstmPolicy,
-    }
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"PDGainLstmPolicy": PDGainLstmPolicy}
 
     def __init__(
         self,
@@ -145,6 +143,14 @@ class MirrorRecurrentPPO(RecurrentPPO):
     ):
         if mirror_coef < 0:
             raise ValueError(f"mirror_coef must be >= 0, got {mirror_coef}")
+        policy_class = (
+            self.policy_aliases.get(policy, policy) if isinstance(policy, str) else policy
+        )
+        if not (isinstance(policy_class, type) and issubclass(policy_class, PDGainLstmPolicy)):
+            raise ValueError(
+                f"MirrorRecurrentPPO trains PDGainLstmPolicy (or a subclass), got {policy!r}; "
+                "valid aliases: " + ", ".join(self.policy_aliases)
+            )
         if trajectories_per_batch < 1 or max_trajectory_length < 1:
             raise ValueError("trajectories_per_batch and max_trajectory_length must be >= 1")
         self.mirror_coef = float(mirror_coef)
@@ -243,8 +249,6 @@ class MirrorRecurrentPPO(RecurrentPPO):
         of the per-step cost. Timeouts are bootstrapped with the value of the terminal
         observation, as in stock SB3.
         """
-        if not isinstance(self.policy, PDGainLstmPolicy):
-            return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
         workers, vec_normalize = self._actor_workers(env)
         if workers is not None:
             return self._collect_in_workers(
@@ -499,10 +503,6 @@ class MirrorRecurrentPPO(RecurrentPPO):
 
     # --- update ----------------------------------------------------------------------------------
     def train(self) -> None:
-        if not isinstance(self.policy, PDGainLstmPolicy):
-            raise ValueError(
-                f"MirrorRecurrentPPO trains PDGainLstmPolicy, got {type(self.policy).__name__}"
-            )
         if not isinstance(self.action_space, spaces.Box):
             raise ValueError("MirrorRecurrentPPO needs a Box action space")
         self.policy.set_training_mode(True)
