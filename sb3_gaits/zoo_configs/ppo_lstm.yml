@@ -50,6 +50,14 @@ CassieMultiGait-v0:
       env_kwargs:
         speed_error_scale: 1.25
         weights: {cmd: 1.0, bipedal: 1.5}
+    - from: 7_000_000
+      why: >-
+        more hop draws (hop 0.31 -> 0.40 of the drawn gaits, taken from the offsets between
+        walk and hop: the gallop family 0.23 -> 0.13, walk and run unchanged): from 1.5M to 6.75M the hop's training contact agreement stayed at 0.50
+        to 0.52, what alternating feet score, while walk rose to 0.87, run to 0.76 and gallop
+        to 0.69
+      env_kwargs:
+        multi_gait_kwargs: {offset_probs: [0.45, 0.35, 0.2]}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes

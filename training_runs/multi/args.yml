@@ -2,7 +2,7 @@
 - - - algo
     - ppo_lstm
   - - conf_file
-    - /work/main/zoo_configs/ppo_lstm.yml
+    - /work/main/sb3_gaits/zoo_configs/ppo_lstm.yml
   - - device
     - auto
   - - env
@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 705149080
+    - 1563447676
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieMultiGait-v0_2/rl_model_2000000_steps.zip
+    - training_runs/multi/rl_model_3000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
