@@ -154,10 +154,18 @@ FIDELITY_SCALARS = (
 
 def _fidelity_scalars(record: GaitRecord, info: dict, prefix: str) -> dict[str, float]:
     """Gait fidelity of ``record`` against the schedule ``info`` commands, as scalars."""
-    metrics = gait_fidelity(record, info["commanded_offset"], info["commanded_duty"])
+    metrics = gait_fidelity(
+        record,
+        info["commanded_offset"],
+        info["commanded_duty"],
+        info.get("commanded_touchdowns"),
+    )
     out = {
         f"{prefix}contact_agreement": 0.5
-        * (metrics["contact_agreement_left"] + metrics["contact_agreement_right"])
+        * (metrics["contact_agreement_left"] + metrics["contact_agreement_right"]),
+        # The share of whole cycles with the commanded touchdowns (NaN without a whole cycle).
+        f"{prefix}touchdown_match": 0.5
+        * (metrics["touchdown_match_left"] + metrics["touchdown_match_right"]),
     }
     out.update({f"{prefix}{name}": metrics[name] for name in FIDELITY_SCALARS})
     return out

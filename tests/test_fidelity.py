@@ -131,3 +131,29 @@ def metrics_of_touchdowns(gait, contact_of, steps=400, dt=0.025):
             }
         )
     return gait_fidelity(record, gait.phase_offset, gait.duty_factor(), gait.touchdowns_per_cycle())
+
+
+def test_the_training_monitor_logs_the_touchdown_match_against_the_commanded_count():
+    from sb3_gaits.callbacks import _fidelity_scalars
+
+    skip = make_gait("skip")
+    record = GaitRecord()
+    for step in range(400):
+        phi = (step * 0.025 / skip.period) % 1.0
+        stance = skip.expected_stance(phi)
+        record.add(
+            {
+                "phi": phi,
+                "foot_contact": stance,
+                "expected_stance": stance,
+                "pelvis_velocity": np.zeros(3),
+                "command": np.zeros(2),
+                "foot_force": np.zeros((2, 3)),
+            }
+        )
+    info = {"commanded_offset": skip.phase_offset, "commanded_duty": skip.duty_factor()}
+    with_count = _fidelity_scalars(
+        record, {**info, "commanded_touchdowns": skip.touchdowns_per_cycle()}, "gait/"
+    )
+    assert with_count["gait/touchdown_match"] == 1.0
+    assert _fidelity_scalars(record, info, "gait/")["gait/touchdown_match"] == 0.0  # one each

@@ -61,7 +61,8 @@ class PeriodicGaitWrapper(gym.Wrapper):
 
     ``info`` also reports ``phi`` (the cycle time the step was taken at), ``foot_contact``
     (measured, per foot), ``expected_stance`` (commanded, per foot), ``commanded_offset``
-    ((theta_left - theta_right) mod 1) and ``commanded_duty`` (per foot).
+    ((theta_left - theta_right) mod 1), ``commanded_duty`` and ``commanded_touchdowns`` (per
+    foot: touchdowns per cycle, skip's 2).
 
     ## Cycle time
 
@@ -133,6 +134,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self.gait = gait
         self._omega = float(locomotion_weight(gait.swing_ratio))
         self._duty = gait.duty_factor()
+        self._touchdowns = gait.touchdowns_per_cycle()
         self._ratios = gait.ratios.ravel().astype(np.float32)
 
     def _full_observation(self, robot_obs: NDArray) -> NDArray[np.float32]:
@@ -177,6 +179,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         info["expected_stance"] = self.gait.expected_stance(self.phi)
         info["commanded_offset"] = self.gait.phase_offset
         info["commanded_duty"] = self._duty.copy()
+        info["commanded_touchdowns"] = self._touchdowns.copy()
         # The reward is for the cycle time the step was taken at; then the clock moves on.
         self.phi = (self.phi + info["dt"] / self.gait.period) % 1.0
         self._after_step(info)
