@@ -104,6 +104,17 @@ def meta_folder(model: Path, env_id: str | None = None) -> Path | None:
     return None
 
 
+def copy_meta_files(model: Path, dest: Path, env_id: str | None = None) -> None:
+    """Copy the ``config.yml`` / ``args.yml`` that describe ``model`` (:func:`meta_folder`)
+    into the folder ``dest``; nothing when there are none."""
+    import shutil
+
+    folder = meta_folder(model, env_id)
+    for name in META_FILES if folder else ():
+        if (folder / name).is_file():
+            shutil.copy2(folder / name, Path(dest) / name)
+
+
 def find_vecnormalize(model: Path, env_id: str) -> Path | None:
     """The ``VecNormalize`` statistics that belong to ``model``: a checkpoint's own first (in a
     run folder, ``<env id>/vecnormalize.pkl`` is the final or best model's, saved at another

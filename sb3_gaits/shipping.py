@@ -28,11 +28,10 @@ import numpy as np
 from sb3_gaits.bar import all_passed, get_bar, verdict_table
 from sb3_gaits.plotting import save_learning_curve
 from sb3_gaits.run_folder import (
-    META_FILES,
     TRAINED_AGENTS,
     checkpoint_stats_path,
+    copy_meta_files,
     find_vecnormalize,
-    meta_folder,
     trained_agent_folder,
 )
 from sb3_gaits.zoo import REPO_ROOT, gait_env_id, load_model
@@ -70,10 +69,7 @@ def export_agent(checkpoint: Path, env_id: str, dest_root: Path) -> Path:
     (run / env_id).mkdir(parents=True)
     model.save(run / f"{env_id}.zip")
     shutil.copy2(stats, run / env_id / "vecnormalize.pkl")
-    meta = meta_folder(checkpoint, env_id)
-    for name in META_FILES if meta else ():
-        if (meta / name).is_file():
-            shutil.copy2(meta / name, run / env_id / name)
+    copy_meta_files(checkpoint, run / env_id, env_id)
     agent = run / f"{env_id}.zip"
     if (run / env_id / "args.yml").is_file():
         _write_replay_env_kwargs(agent, env_id)

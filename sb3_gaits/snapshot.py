@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sb3_gaits.run_folder import META_FILES, checkpoint_stats_path, meta_folder, newest_checkpoint
+from sb3_gaits.run_folder import checkpoint_stats_path, copy_meta_files, newest_checkpoint
 
 CURVE_BIN = 50_000
 TB_TAGS = (
@@ -117,10 +117,7 @@ def snapshot(
     shutil.copy2(checkpoint, dest / checkpoint.name)
     if stats.is_file():
         shutil.copy2(stats, dest / stats.name)
-    meta = meta_folder(checkpoint)
-    for name in META_FILES if meta else ():
-        if (meta / name).is_file():
-            shutil.copy2(meta / name, dest / name)
+    copy_meta_files(checkpoint, dest)
     rows = learning_curve(run, Path(tb_dir) if tb_dir else None, offset, until=steps)
     curve = dest / "learning_curve.csv"
     if offset > 0 and curve.is_file():

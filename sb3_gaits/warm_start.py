@@ -170,16 +170,15 @@ def widened_statistics(stats, source_layer, target_layer, target_space) -> None:
     assert np.all(np.isfinite(new.mean)) and np.all(new.var > 0)
 
 
-def widened_policy(model, source_layout, target_layout, target_space, source_ratios) -> None:
+def widened_policy(model, source_layout, target_layout, target_space) -> None:
     """Give ``model``'s first LSTM layers (actor, critic) the target layout's input size, in
-    place: shared blocks keep their weights, the target's ratio columns are zero, the source
-    ratios' constant contribution (``source_ratios``, normalized) moves into the bias; the
-    optimizer is rebuilt over the new parameters with its state mapped the same way."""
+    place: shared blocks keep their weights, the target's ratio columns are zero (the source
+    ratios were folded into the bias before, :func:`fold_constant_inputs`); the optimizer is
+    rebuilt over the new parameters with its state mapped the same way."""
     import torch as th
 
     policy = model.policy
     columns = _column_map(source_layout, target_layout)
-    source_entries = source_layout["ratios"]
     old_optimizer = policy.optimizer
     old_params = old_optimizer.param_groups[0]["params"]
     replaced = {}
@@ -189,8 +188,6 @@ def widened_policy(model, source_layout, target_layout, target_space, source_rat
             weight = th.zeros(old.shape[0], target_space.shape[0], dtype=old.dtype)
             for a, b in columns:
                 weight[:, b] = old[:, a]
-            x = th.as_tensor(source_ratios, dtype=old.dtype)
-            lstm.bias_ih_l0 += old[:, source_entries] @ x
             lstm.weight_ih_l0 = th.nn.Parameter(weight)
             lstm.input_size = target_space.shape[0]
             replaced[id(old)] = lstm.weight_ih_l0
@@ -284,7 +281,6 @@ def warm_start(
         stats = VecNormalize.load(str(stats_path), source_venv)
         source_layout = source_layer.observation_layout
         target_layout = target_layer.observation_layout
-        ratio_entries = target_layout["ratios"]
         source_ratios = _normalized(
             stats, source_layer.gait.ratios.ravel(), source_layout["ratios"]
         )
@@ -300,10 +296,11 @@ def warm_start(
         source_venv.close()
         target.close()
     model = load_model(checkpoint)
+    if widen or to_multi_gait:
+        # What the source's constant ratios added moves into the bias (both layouts).
+        fold_constant_inputs(model, source_layout["ratios"], source_ratios)
     if widen:
-        widened_policy(model, source_layout, target_layout, target.observation_space, source_ratios)
-    elif to_multi_gait:
-        fold_constant_inputs(model, ratio_entries, source_ratios)
+        widened_policy(model, source_layout, target_layout, target.observation_space)
     model.num_timesteps = 0
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
