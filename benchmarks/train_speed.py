@@ -263,7 +263,7 @@ def profile_iteration(env_id: str, n_steps: int | None, physics_dt: str | None) 
     timer = PartTimer()
     workers = venv.venv
     workers.collect_segments = timer.wrap("rollout in the workers", workers.collect_segments)
-    model._evaluate_critic = timer.wrap("critic pass", model._evaluate_critic)
+    model.policy.critic_values = timer.wrap("critic pass", model.policy.critic_values)
     model.train = timer.wrap("update (train)", model.train)
     model.collect_rollouts = timer.wrap("rollout total", model.collect_rollouts)
     gae = RecurrentRolloutBuffer.compute_returns_and_advantage

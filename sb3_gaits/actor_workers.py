@@ -22,7 +22,8 @@ observations; callbacks see the rollout's steps replayed after it was collected.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -31,8 +32,10 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import SubprocVecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sb3_gaits.policies import LstmActor
+from sb3_gaits.trajectories import split_trajectories
 
 
 @dataclass(frozen=True)
@@ -177,8 +180,6 @@ class ActorRolloutWrapper(gym.Wrapper):
         :param trainer_pid: the training process; the segment is abandoned (and this worker
             exits) when it is gone, rather than running on for minutes after a kill.
         """
-        from sb3_gaits.ppo_mirror.ppo_mirror import split_trajectories
-
         if self._obs is None:
             raise RuntimeError("collect_segment before the env was reset")
         rng = np.random.default_rng(int(seed))
@@ -257,6 +258,51 @@ class ActorWorkerVecEnv(SubprocVecEnv):
 
     def __init__(self, env_fns: list[Callable[[], gym.Env]], start_method: str | None = None):
         super().__init__([partial(_wrapped, fn) for fn in env_fns], start_method=start_method)
+        self._replay: Iterator[VecEnvStepReturn] | None = None
+
+    @contextmanager
+    def replaying(
+        self, segments: Sequence[RolloutSegment]
+    ) -> Iterator[list[dict[int, np.ndarray]]]:
+        """While open, each ``step`` returns the next recorded step of ``segments`` (raw next
+        observations, rewards, dones, infos) instead of stepping the envs.
+
+        This lets the wrappers above (``VecNormalize``) do their own per-step bookkeeping for a
+        rollout the workers collected on their own. Yields, per step, the raw terminal
+        observation of each env whose episode ended there (wrappers may rewrite the infos').
+        """
+        next_obs = np.stack([s.raw_next_observations for s in segments], axis=1)
+        rewards = np.stack([s.rewards for s in segments], axis=1)
+        dones = np.stack([s.dones for s in segments], axis=1)
+        infos_by_env = [s.infos.unpack() for s in segments]
+        self._replay = (
+            (next_obs[t], rewards[t], dones[t], [infos[t] for infos in infos_by_env])
+            for t in range(len(rewards))
+        )
+        terminal = [
+            {
+                i: infos[t]["terminal_observation"]
+                for i, infos in enumerate(infos_by_env)
+                if dones[t, i]
+            }
+            for t in range(len(rewards))
+        ]
+        try:
+            yield terminal
+        finally:
+            self._replay = None
+
+    def step_async(self, actions: np.ndarray) -> None:
+        if self._replay is None:
+            super().step_async(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if self._replay is None:
+            return super().step_wait()
+        try:
+            return next(self._replay)
+        except StopIteration:
+            raise RuntimeError("stepped past the end of the replayed rollout") from None
 
     def collect_segments(
         self,

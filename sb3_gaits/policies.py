@@ -13,6 +13,7 @@ from sb3_contrib.common.recurrent.type_aliases import RNNStates
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
+from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
 
 #: The paper's exploration noise: a fixed standard deviation of e^-1.
 FIXED_LOG_STD = -1.0
@@ -217,6 +218,25 @@ class PDGainLstmPolicy(RecurrentActorCriticPolicy):
         values = self.value_net(latent_vf)
         mirrored_mean = mean_all[:, n_seq:] if in_batch else detached_mirror
         return values.view(steps, n_seq), log_prob.view(steps, n_seq), mean, mirrored_mean
+
+    def critic_values(
+        self, obs: th.Tensor, lengths: np.ndarray, lstm_state: tuple[th.Tensor, th.Tensor]
+    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
+        """Values of padded trajectories in one packed critic LSTM call.
+
+        :param obs: (T, K, obs_dim), time first.
+        :param lengths: (K,) the true length of each trajectory.
+        :param lstm_state: the critic's initial (h, c), each (layers, K, hidden).
+        :return: values (T, K) (undefined past each length) and the critic's state at each
+            trajectory's end.
+        """
+        steps, n_seq = obs.shape[:2]
+        features = self.extract_features(obs.reshape(steps * n_seq, -1)).view(steps, n_seq, -1)
+        packed = pack_padded_sequence(features, th.as_tensor(lengths), enforce_sorted=False)
+        output, final = self.lstm_critic(packed, lstm_state)
+        output, _ = pad_packed_sequence(output, total_length=steps)
+        latent = self.mlp_extractor.forward_critic(output.reshape(steps * n_seq, -1))
+        return self.value_net(latent).view(steps, n_seq), final
 
     def mean_actions(self, obs: th.Tensor, lstm_states: tuple[th.Tensor, th.Tensor]) -> th.Tensor:
         """Mean actions (T, N, act_dim) of the actor over padded trajectories (T, N, obs_dim)."""

@@ -38,6 +38,20 @@ def load_model(path: str | Path, what: str = "checkpoint"):
         raise ValueError(f"cannot load {what} {path}: {type(err).__name__}: {err}") from err
 
 
+class _ContinuingSampleCount:
+    """A model whose ``learn`` carries its sample count on (``reset_num_timesteps=False``), as
+    rl-zoo's ``ExperimentManager.learn`` calls it; everything else is the model's."""
+
+    def __init__(self, model):
+        self._model = model
+
+    def learn(self, total_timesteps: int, **kwargs):
+        return self._model.learn(total_timesteps, reset_num_timesteps=False, **kwargs)
+
+    def __getattr__(self, name: str):
+        return getattr(self._model, name)
+
+
 def _experiment_manager_class():
     import gymnasium as gym
     from rl_zoo3.exp_manager import ExperimentManager
@@ -54,6 +68,8 @@ def _experiment_manager_class():
 
         def __init__(self, *args, **kwargs):
             super().__init__(*args, **kwargs)
+            #: whether the model was loaded from ``-i`` (its sample count then carries on).
+            self.resumed = False
             if self.default_vec_env_cls is not None:  # see use_vec_env
                 self.vec_env_kwargs = dict(self.extra_vec_env_kwargs)
 
@@ -141,10 +157,13 @@ def _experiment_manager_class():
                 raise ValueError(
                     f"cannot resume from {self.trained_agent}: {type(err).__name__}: {err}"
                 ) from err
+            self.resumed = True
+            return model
+
+        def learn(self, model) -> None:
             # Resuming continues the sample count (checkpoint names, TensorBoard curves and
             # schedules carry on); -n is still the number of further samples.
-            model.continue_sample_count = True
-            return model
+            super().learn(_ContinuingSampleCount(model) if self.resumed else model)
 
         def _maybe_normalize(self, env: VecEnv, eval_env: bool) -> VecEnv:
             stats = checkpoint_stats_path(self.trained_agent) if self.trained_agent else None

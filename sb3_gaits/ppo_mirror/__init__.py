@@ -1,5 +1,28 @@
-"""Recurrent PPO with a mirror loss and whole-trajectory minibatches."""
+"""Recurrent PPO with a mirror loss and whole-trajectory minibatches.
 
-from sb3_gaits.ppo_mirror.ppo_mirror import MirrorRecurrentPPO, TrajectoryIndex, split_trajectories
+- :mod:`~sb3_gaits.ppo_mirror.ppo_mirror`: the algorithm, :class:`MirrorRecurrentPPO` (its
+  short ``train()``: PPO's loss and the mirror loss);
+- :mod:`~sb3_gaits.ppo_mirror.buffers`: the rollout buffer that cuts trajectories, values them
+  with the critic and serves padded, masked minibatches;
+- :mod:`~sb3_gaits.ppo_mirror.collectors`: rollout collection, in process or in the env workers.
+"""
 
-__all__ = ["MirrorRecurrentPPO", "TrajectoryIndex", "split_trajectories"]
+from sb3_gaits.ppo_mirror.buffers import TrajectoryBatch, TrajectoryRolloutBuffer
+from sb3_gaits.ppo_mirror.collectors import (
+    ActorWorkerCollector,
+    InProcessCollector,
+    RolloutCollector,
+)
+from sb3_gaits.ppo_mirror.ppo_mirror import MirrorRecurrentPPO
+from sb3_gaits.trajectories import TrajectoryIndex, split_trajectories
+
+__all__ = [
+    "ActorWorkerCollector",
+    "InProcessCollector",
+    "MirrorRecurrentPPO",
+    "RolloutCollector",
+    "TrajectoryBatch",
+    "TrajectoryIndex",
+    "TrajectoryRolloutBuffer",
+    "split_trajectories",
+]
