@@ -232,7 +232,13 @@ def zoo_setup(env_id: str) -> tuple[dict, dict, list]:
     """(algorithm kwargs, env kwargs, callback classes) of ``env_id`` in the zoo config."""
     import importlib
 
-    config = read_zoo_yaml(CONF_FILE)[env_id]
+    config = dict(read_zoo_yaml(CONF_FILE)[env_id])
+    env_kwargs = dict(config.get("env_kwargs", {}))
+    if "schedule" in config:  # a recipe: its first stage's settings
+        from sb3_gaits.schedule import read_schedule
+
+        schedule = read_schedule(config)
+        env_kwargs, config = schedule.values_at(0, env_kwargs, config)
     hyper = {
         k: v
         for k, v in config.items()
@@ -243,7 +249,7 @@ def zoo_setup(env_id: str) -> tuple[dict, dict, list]:
     for path in config.get("callback", []):
         module, name = path.rsplit(".", 1)
         callbacks.append(getattr(importlib.import_module(module), name))
-    return hyper, dict(config.get("env_kwargs", {})), callbacks
+    return hyper, env_kwargs, callbacks
 
 
 def profile_iteration(env_id: str, n_steps: int | None, physics_dt: str | None) -> None:
@@ -365,17 +371,22 @@ def zoo_rate(env_id: str, physics_dt: str, n_steps: int | None = None) -> float:
 
 
 def against_tree(
-    tree: str, env_id: str, presets: list[str], repeats: int, n_steps: int | None = None
+    tree: str,
+    env_id: str,
+    presets: list[str],
+    repeats: int,
+    n_steps: int | None = None,
+    base_preset: str = "1kHz",
 ) -> None:
-    """Zoo-config samples/s of the package in ``tree`` at 1 kHz (the baseline) and of this
-    one at each of ``presets``, each in its own process, taken in turn ``repeats`` times."""
+    """Zoo-config samples/s of the package in ``tree`` at ``base_preset`` (the baseline) and of
+    this one at each of ``presets``, each in its own process, taken in turn ``repeats`` times."""
     import os
     import subprocess
     import sys
     from pathlib import Path
 
     here = str(Path(__file__).resolve().parents[1])
-    runs = [(f"{Path(tree).name} 1kHz", tree, "1kHz")]
+    runs = [(f"{Path(tree).name} {base_preset}", tree, base_preset)]
     runs += [(f"this tree {preset}", here, preset) for preset in presets]
     rates: dict[str, list[float]] = {name: [] for name, _, _ in runs}
     for _ in range(repeats):
@@ -427,7 +438,11 @@ def main():
         "--against",
         metavar="TREE",
         help="compare zoo-config training speed with the package in TREE (an older checkout) "
-        "at 1kHz; this tree runs at --compare-physics presets (default 520Hz 1kHz 2kHz)",
+        "at --base-physics; this tree runs at --compare-physics presets (default 520Hz 1kHz "
+        "2kHz)",
+    )
+    parser.add_argument(
+        "--base-physics", default="1kHz", help="physics preset of the --against tree"
     )
     parser.add_argument("--zoo-rate", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -437,7 +452,7 @@ def main():
         return
     if args.against:
         presets = args.compare_physics or ["520Hz", "1kHz", "2kHz"]
-        against_tree(args.against, args.env, presets, args.repeats, args.n_steps)
+        against_tree(args.against, args.env, presets, args.repeats, args.n_steps, args.base_physics)
         return
     if args.profile:
         profile_iteration(args.env, args.n_steps, args.physics_dt)

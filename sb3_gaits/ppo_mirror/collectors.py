@@ -16,6 +16,8 @@ batched passes (:meth:`TrajectoryRolloutBuffer.finish`).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -31,6 +33,20 @@ from sb3_gaits.ppo_mirror.buffers import Timeout, TrajectoryRolloutBuffer
 
 if TYPE_CHECKING:
     from sb3_gaits.ppo_mirror.ppo_mirror import MirrorRecurrentPPO
+
+
+@contextmanager
+def _observations_as_seen(env: VecEnv) -> Iterator[None]:
+    """While open, a ``VecNormalize`` at the top of ``env`` leaves observations and their
+    statistics alone (rewards it still tracks and normalizes)."""
+    if not isinstance(env, VecNormalize) or not env.norm_obs:
+        yield
+        return
+    env.norm_obs = False
+    try:
+        yield
+    finally:
+        env.norm_obs = True
 
 
 class RolloutCollector(ABC):
@@ -155,7 +171,11 @@ class ActorWorkerCollector(RolloutCollector):
 
     The actor saw observations normalized with the statistics of the rollout's start; the
     observations the rollout keeps (terminal observations of timeouts, the last observation)
-    are normalized the same way, so the critic values them as the actor saw them.
+    and hands to the callbacks are normalized the same way, so the critic values them as the
+    actor saw them. The observation statistics then take in all of the rollout's observations
+    in one update, before the replay; the replay leaves them alone (it runs with
+    ``VecNormalize.norm_obs`` off, which also spares it a per-step update that would cost
+    about 4% of the training rate, measured).
     """
 
     def collect(self, model, env, callback, buffer, n_steps) -> bool:
@@ -191,14 +211,17 @@ class ActorWorkerCollector(RolloutCollector):
         def as_seen(obs: np.ndarray) -> np.ndarray:
             return normalizer(obs) if normalizer is not None else obs
 
-        with workers.replaying(segments) as terminal_observations:
+        next_obs = np.stack([s.raw_next_observations for s in segments], axis=1)
+        if normalizer is not None and vec_normalize.training:
+            vec_normalize.obs_rms.update(next_obs.reshape(-1, next_obs.shape[-1]))
+        next_obs = as_seen(next_obs)
+        with workers.replaying(segments) as terminal_observations, _observations_as_seen(env):
             for step in range(n_steps):
-                new_obs, rewards, dones, infos = env.step(buffer.actions[step])
-                # VecNormalize normalized these with its statistics as they now stand.
+                _, rewards, dones, infos = env.step(buffer.actions[step])
                 for i, obs in terminal_observations[step].items():
                     infos[i]["terminal_observation"] = as_seen(obs)
                 if not self.after_step(
-                    model, callback, buffer, step, rewards, dones, infos, new_obs
+                    model, callback, buffer, step, rewards, dones, infos, next_obs[step]
                 ):
                     return False
         final = np.stack([s.final_raw_observation for s in segments])
