@@ -24,7 +24,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, is_dataclass
 from functools import partial
 from typing import Any
 
@@ -62,49 +62,74 @@ class PackedInfos:
 
     Pickling 25,000 dicts of small arrays took about 400 us per step between the two
     processes, more than a quarter of a sample's cost; columns take a few. Keys found in every
-    step with the same kind (arrays of one shape and dtype, or Python scalars of one type) are
-    columns; the rest (``terminal_observation``, ``episode``, ...) stay per step in
-    ``extras``. :meth:`unpack` gives the dicts back (arrays as views of their column).
+    step with the same kind (arrays of one shape and dtype, Python scalars of one type, or
+    dataclasses of one type such as the env's :class:`~sb3_gaits.envs.step_record.StepRecord`,
+    packed field by field) are columns; the rest (``terminal_observation``, ``episode``, ...)
+    stay per step in ``extras``. :meth:`unpack` gives the dicts back (arrays as views of their
+    column).
     """
 
     n_steps: int
     arrays: dict[str, np.ndarray]
     scalars: dict[str, list]
     extras: dict[int, dict[str, Any]]
+    #: key -> (the dataclass, one column per field, in field order)
+    records: dict[str, tuple[type, list[np.ndarray | list]]] = field(default_factory=dict)
 
     @classmethod
     def pack(cls, infos: Sequence[dict[str, Any]]) -> PackedInfos:
         arrays: dict[str, np.ndarray] = {}
         scalars: dict[str, list] = {}
+        records: dict[str, tuple[type, list[np.ndarray | list]]] = {}
         first = infos[0] if infos else {}
         for key, value in first.items():
             column = [info.get(key, _MISSING) for info in infos]
-            if isinstance(value, np.ndarray) and all(
-                isinstance(v, np.ndarray) and v.shape == value.shape and v.dtype == value.dtype
-                for v in column
-            ):
-                arrays[key] = np.stack(column)
-            elif type(value) in (bool, int, float) and all(type(v) is type(value) for v in column):
-                scalars[key] = column
-        columns = arrays.keys() | scalars.keys()
+            packed = _packed_column(column)
+            if isinstance(packed, np.ndarray):
+                arrays[key] = packed
+            elif packed is not None:
+                scalars[key] = packed
+            elif is_dataclass(value) and all(type(v) is type(value) for v in column):
+                fields_packed = [
+                    _packed_column([getattr(v, f.name) for v in column]) for f in fields(value)
+                ]
+                if all(p is not None for p in fields_packed):
+                    records[key] = (type(value), fields_packed)
+        columns = arrays.keys() | scalars.keys() | records.keys()
         extras = {}
         for t, info in enumerate(infos):
             rest = {k: v for k, v in info.items() if k not in columns}
             if rest:
                 extras[t] = rest
-        return cls(len(infos), arrays, scalars, extras)
+        return cls(len(infos), arrays, scalars, extras, records)
 
     def unpack(self) -> list[dict[str, Any]]:
         infos = [{} for _ in range(self.n_steps)]
-        for key, column in self.arrays.items():
+        for key, column in (*self.arrays.items(), *self.scalars.items()):
             for info, value in zip(infos, column, strict=True):
                 info[key] = value
-        for key, values in self.scalars.items():
-            for info, value in zip(infos, values, strict=True):
-                info[key] = value
+        for key, (record_type, columns) in self.records.items():
+            for info, values in zip(infos, zip(*columns, strict=True), strict=True):
+                info[key] = record_type(*values)
         for t, rest in self.extras.items():
             infos[t].update(rest)
         return infos
+
+
+def _packed_column(column: list) -> np.ndarray | list | None:
+    """Arrays of one shape and dtype stacked, scalars of one type (or all None) as a list, or
+    None for a column of any other kind."""
+    value = column[0]
+    if isinstance(value, np.ndarray) and all(
+        isinstance(v, np.ndarray) and v.shape == value.shape and v.dtype == value.dtype
+        for v in column
+    ):
+        return np.stack(column)
+    if type(value) in (bool, int, float, type(None)) and all(
+        type(v) is type(value) for v in column
+    ):
+        return column
+    return None
 
 
 _MISSING = object()

@@ -81,9 +81,10 @@ class GaitRecord:
         self.phi.append(float(info["phi"]))
         self.contact.append(tuple(np.asarray(info["foot_contact"], dtype=bool).tolist()))
         self.expected_stance.append(tuple(np.asarray(info["expected_stance"], dtype=bool).tolist()))
-        self.velocity.append(tuple(np.asarray(info["pelvis_velocity"], dtype=float)[:2].tolist()))
-        self.command.append(tuple(np.asarray(info["command"], dtype=float)[:2].tolist()))
-        left, right = np.asarray(info["foot_force"], dtype=float).tolist()
+        step = info["step_record"]
+        self.velocity.append(tuple(np.asarray(step.pelvis_velocity, dtype=float)[:2].tolist()))
+        self.command.append(tuple(np.asarray(step.command, dtype=float)[:2].tolist()))
+        left, right = np.asarray(step.foot_force, dtype=float).tolist()
         self.foot_force.append((math.hypot(*left), math.hypot(*right)))
         self.fell = self.fell or bool(info.get("fell") or info.get("physics_error"))
 

@@ -266,7 +266,7 @@ def _run_episode(model, env, scenario: Scenario, seed: int, index: int) -> tuple
         obs, _, done, infos = env.step(action)
         info = infos[0]
         record.add(info)
-        elapsed += info["dt"]
+        elapsed += info["step_record"].dt
         if not pushed and elapsed >= PUSH_AFTER_S and phi is not None:
             # The first step whose cycle time passed the push phase (wrapping at 1).
             if (info["phi"] - push_phase) % 1.0 < (info["phi"] - phi) % 1.0:

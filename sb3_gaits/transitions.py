@@ -256,7 +256,7 @@ def _run_episode(
         obs, _, done, infos = env.step(action)
         start = done
         info = infos[0]
-        t += info["dt"]
+        t += info["step_record"].dt
         timeline.add(t, gait, info)
         if stretches:
             stretches[-1].times.append(t)

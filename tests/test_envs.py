@@ -85,7 +85,9 @@ def test_moving_start_gives_the_pelvis_a_share_of_the_command():
         _, info = moving.reset(seed=seed)
         _, info_still = still.reset(seed=seed)
         # The same start plus a velocity along the command (reset noise: +-0.02 m/s).
-        extra = info["pelvis_velocity"][:2] - info_still["pelvis_velocity"][:2]
+        extra = (
+            info["step_record"].pelvis_velocity[:2] - info_still["step_record"].pelvis_velocity[:2]
+        )
         share = extra[0] / command[0]
         np.testing.assert_allclose(extra, share * command, atol=1e-9)
         assert 0.0 <= share <= 1.0
@@ -483,7 +485,7 @@ def test_env_reward_equals_the_reward_library(env_id):
         if env_id == "CassieGait-v0":
             expected = single_gait_reward(coef, Measurements.from_array(q))
         else:
-            err = foot_symmetry_error(info["foot_position"])
+            err = foot_symmetry_error(info["step_record"].foot_position)
             m = Measurements.from_array(
                 q, q_hop_symmetry(err, *gait.offsets), q_standing_cost(err, q[7])
             )
@@ -570,7 +572,7 @@ def test_foot_force_scale_sets_the_force_kernel(env_id):
     env = gym.make(env_id, foot_force_scale=100.0)
     loaded = 0
     for w, gait, info in _weighted_random_steps(env, 4, 20):
-        q = q_foot_force(info["foot_force"], omega(gait.swing_ratio), 100.0)
+        q = q_foot_force(info["step_record"].foot_force, omega(gait.swing_ratio), 100.0)
         assert info["reward_foot_force_left"] == pytest.approx(w[0] * q[0], abs=1e-12)
         assert info["reward_foot_force_right"] == pytest.approx(w[1] * q[1], abs=1e-12)
         loaded += bool(0.05 < q.max() < 0.999)  # in the kernel's slope, not saturated
@@ -593,8 +595,8 @@ def test_speed_error_scale_sets_the_speed_kernel(env_id):
         steps += 1
         om, (cx, cy), (vx, vy) = (
             omega(gait.swing_ratio),
-            info["command"],
-            info["pelvis_velocity"][:2],
+            info["step_record"].command,
+            info["step_record"].pelvis_velocity[:2],
         )
         q_x, q_y = q_speed_error(cx, vx, om, 2.0), q_speed_error(cy, vy, om, 2.0)
         assert info["reward_x_speed"] == pytest.approx(w[4] * q_x, abs=1e-12)
@@ -629,8 +631,10 @@ def test_physics_presets_set_timestep_integrator_and_a_whole_action(
     assert cassie.frame_skip == frame_skip
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.zeros(30))
-    assert info["dt"] == pytest.approx(0.025)  # the policy runs at 40 Hz whatever the physics
-    assert cassie.dt == info["dt"]
+    assert info["step_record"].dt == pytest.approx(
+        0.025
+    )  # the policy runs at 40 Hz whatever the physics
+    assert cassie.dt == info["step_record"].dt
     assert not info["physics_error"]
 
 
@@ -640,8 +644,8 @@ def test_dt_is_the_current_policy_step_under_rate_jitter():
     for seed in range(6):
         env.reset(seed=seed)
         _, _, _, _, info = env.step(np.zeros(30))
-        assert env.unwrapped.dt == info["dt"]
-        seen.add(round(info["dt"], 6))
+        assert env.unwrapped.dt == info["step_record"].dt
+        seen.add(round(info["step_record"].dt, 6))
     assert len(seen) > 1 and all(0.0225 <= dt <= 0.0275 for dt in seen)  # 40 Hz +- 10%
 
 
@@ -702,3 +706,24 @@ def test_reset_options_set_the_episode_conditions_and_reject_unknown_ones():
         env.reset(options={"mass": 1.0})
     with pytest.raises(ValueError, match="payload must be a mass >= 0"):
         env.reset(options={"payload": -5.0})
+
+
+def test_reset_takes_the_episodes_command_and_refuses_a_bad_one():
+    env = gym.make("CassieWalk-v0", moving_start_prob=1.0)
+    layout = env.unwrapped.observation_layout
+    plain = env.reset(seed=4)
+    obs, info = env.reset(seed=4, options={"command": (0.7, -0.1)})
+    np.testing.assert_allclose(obs[layout["command"]], [0.7, -0.1], atol=1e-6)
+    np.testing.assert_array_equal(info["step_record"].command, [0.7, -0.1])
+    # Only the command (and the start velocity that follows it) differ.
+    assert not np.array_equal(
+        plain[1]["step_record"].pelvis_velocity, info["step_record"].pelvis_velocity
+    )
+    np.testing.assert_array_equal(
+        plain[1]["step_record"].pelvis_orientation, info["step_record"].pelvis_orientation
+    )
+    for bad in ((1.0,), (np.nan, 0.0), "fast"):
+        with pytest.raises(ValueError, match=r"command must be a finite \(vx, vy\) pair"):
+            env.reset(seed=4, options={"command": bad})
+    obs = env.unwrapped.set_command((0.2, 0.0))
+    np.testing.assert_allclose(obs[layout["command"]], [0.2, 0.0])

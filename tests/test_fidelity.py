@@ -1,5 +1,7 @@
 """Gait-fidelity metrics on synthetic episodes (no simulator)."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -23,9 +25,11 @@ def synthetic_record(gait, contact_of, force_of, steps=400, dt=0.025, vx=1.0, co
                 "phi": phi,
                 "foot_contact": contact_of(stance),
                 "expected_stance": stance,
-                "pelvis_velocity": np.array([vx, 0.0, 0.0]),
-                "command": np.array([commanded_vx, 0.0]),
-                "foot_force": force,
+                "step_record": SimpleNamespace(
+                    pelvis_velocity=np.array([vx, 0.0, 0.0]),
+                    command=np.array([commanded_vx, 0.0]),
+                    foot_force=force,
+                ),
                 "fell": False,
             }
         )
@@ -125,9 +129,9 @@ def metrics_of_touchdowns(gait, contact_of, steps=400, dt=0.025):
                 "phi": phi,
                 "foot_contact": contact,
                 "expected_stance": stance,
-                "pelvis_velocity": np.zeros(3),
-                "command": np.zeros(2),
-                "foot_force": np.zeros((2, 3)),
+                "step_record": SimpleNamespace(
+                    pelvis_velocity=np.zeros(3), command=np.zeros(2), foot_force=np.zeros((2, 3))
+                ),
             }
         )
     return gait_fidelity(record, gait.phase_offset, gait.duty_factor(), gait.touchdowns_per_cycle())
@@ -146,9 +150,9 @@ def test_the_training_monitor_logs_the_touchdown_match_against_the_commanded_cou
                 "phi": phi,
                 "foot_contact": stance,
                 "expected_stance": stance,
-                "pelvis_velocity": np.zeros(3),
-                "command": np.zeros(2),
-                "foot_force": np.zeros((2, 3)),
+                "step_record": SimpleNamespace(
+                    pelvis_velocity=np.zeros(3), command=np.zeros(2), foot_force=np.zeros((2, 3))
+                ),
             }
         )
     info = {"commanded_offset": skip.phase_offset, "commanded_duty": skip.duty_factor()}

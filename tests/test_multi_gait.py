@@ -162,7 +162,7 @@ def test_set_gait_switches_mid_episode_with_a_continuous_clock():
     hop = GAITS["hop"]
     np.testing.assert_allclose(obs[layout["ratios"]], hop.ratios.ravel(), atol=1e-6)
     phi = env.get_wrapper_attr("phi")
-    assert phi == pytest.approx((phi_before + info["dt"] / hop.period) % 1.0)
+    assert phi == pytest.approx((phi_before + info["step_record"].dt / hop.period) % 1.0)
     np.testing.assert_allclose(  # both clocks in phase: hop's offsets
         obs[layout["clock"]], np.sin(2 * np.pi * (phi + np.array(hop.offsets))), atol=1e-6
     )
@@ -213,3 +213,47 @@ def test_training_logs_each_gait_family():
             assert 0.0 <= values[f"gait/{family}/contact_agreement"] <= 1.0
     assert any(f"gait/{family}/vx_error" in values for family in shares)
     venv.close()
+
+
+@needs_model
+def test_a_moving_start_moves_at_the_drawn_gaits_command():
+    # The gait and its command are drawn before the robot is placed, so a moving start takes
+    # a share of that command: standing episodes start still (reset noise: +-0.02 m/s).
+    env = gym.make("CassieMultiGait-v0", moving_start_prob=1.0)
+    layout = env.get_wrapper_attr("observation_layout")
+    for seed in range(40):
+        obs, info = env.reset(seed=seed)
+        command = obs[layout["command"]]
+        np.testing.assert_allclose(command, info["step_record"].command, atol=1e-6)
+        velocity = info["step_record"].pelvis_velocity[:2]
+        if info["gait_family"] == "stand":
+            assert np.abs(velocity).max() < 0.03
+        else:
+            share = (velocity[0] - 0.0) / command[0] if command[0] else 0.0
+            assert -0.05 <= share <= 1.05
+
+
+@needs_model
+def test_a_seed_fixes_the_drawn_gait_and_command():
+    env = gym.make("CassieMultiGait-v0")
+    first = env.reset(seed=11)
+    env.reset(seed=12)
+    again = env.reset(seed=11)
+    np.testing.assert_array_equal(first[0], again[0])
+    np.testing.assert_array_equal(first[1]["gait_offsets"], again[1]["gait_offsets"])
+
+
+@needs_model
+def test_a_switch_shows_in_the_next_observation():
+    env = gym.make("CassieMultiGait-v0", multi_gait_kwargs={"switch_prob": 1.0})
+    layout = env.get_wrapper_attr("observation_layout")
+    env.reset(seed=3)
+    for _ in range(20):
+        obs, _, terminated, truncated, _ = env.step(np.zeros(30))
+        # The gait (ratios) and the command in the observation are those of the next step.
+        wrapper = env.unwrapped
+        np.testing.assert_allclose(obs[layout["command"]], wrapper.command, atol=1e-6)
+        ratios = env.get_wrapper_attr("gait").ratios.ravel()
+        np.testing.assert_allclose(obs[layout["ratios"]], ratios, atol=1e-6)
+        if terminated or truncated:
+            break

@@ -44,3 +44,34 @@ def test_unpack_gives_back_every_step_and_value():
 
 def test_an_empty_segment_packs():
     assert PackedInfos.pack([]).unpack() == []
+
+
+def test_step_records_travel_field_by_field_and_come_back_as_records():
+    from sb3_gaits.envs.step_record import StepRecord
+
+    def record(t: int) -> StepRecord:
+        vector = np.full(3, float(t))
+        return StepRecord(
+            foot_force=np.full((2, 3), float(t)),
+            foot_velocity=-np.full((2, 3), float(t)),
+            pelvis_velocity=vector,
+            pelvis_orientation=np.array([1.0, 0, 0, t]),
+            target_orientation=np.array([1.0, 0, 0, 0]),
+            pelvis_angular_velocity=vector,
+            pelvis_acceleration=vector,
+            motor_torque=np.full(10, float(t)),
+            action=np.full(10, 0.1 * t),
+            previous_action=np.zeros(10),
+            command=np.array([t, 0.0]),
+            dt=0.025 + t,
+        )
+
+    infos = [{"step_record": record(t), "fell": False} for t in range(5)]
+    packed = pickle.loads(pickle.dumps(PackedInfos.pack(infos)))
+    assert "step_record" in packed.records and not packed.extras  # no per-step leftovers
+    for t, restored in enumerate(packed.unpack()):
+        back = restored["step_record"]
+        assert isinstance(back, StepRecord) and back.foot_position is None
+        assert back.dt == 0.025 + t
+        np.testing.assert_array_equal(back.foot_force, infos[t]["step_record"].foot_force)
+        np.testing.assert_array_equal(back.command, [t, 0.0])

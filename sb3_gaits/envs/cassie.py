@@ -21,6 +21,7 @@ from sb3_gaits.envs.cassie_model import load_cassie_spec
 from sb3_gaits.envs.layout import ObservationLayout
 from sb3_gaits.envs.mirror import SignedPermutation
 from sb3_gaits.envs.randomization import DynamicsRandomizer, RandomizationRanges
+from sb3_gaits.envs.step_record import StepRecord
 from sb3_gaits.envs.terrain import Terrain, make_terrain
 
 LEG_JOINTS = ("hip-roll", "hip-yaw", "hip-pitch", "knee", "foot")
@@ -140,7 +141,7 @@ class PhysicsPreset:
 #: ``reset(options=...)`` keys: test conditions for one episode (``sb3_gaits.robustness``).
 #: ``friction``: the ground's sliding friction; ``floor_tilt``: (roll, pitch) of the floor, rad
 #: (a positive pitch is downhill ahead); ``payload``: kg added at the pelvis.
-RESET_OPTIONS = ("friction", "floor_tilt", "payload")
+RESET_OPTIONS = ("friction", "floor_tilt", "payload", "command")
 
 #: Named physics rates for ``physics_dt=``. ``2kHz`` is the paper's; ``1kHz`` is what the
 #: shipped agents were trained at. ``520Hz`` (1/520 s, MuJoCo's ``implicitfast`` integrator,
@@ -198,6 +199,18 @@ def _with_foot_sensors(spec: mujoco.MjSpec) -> mujoco.MjSpec:
 _SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 
+def checked_command(command: Sequence[float]) -> NDArray[np.float64]:
+    """``command`` as a (vx, vy) array, or ValueError saying what a command is."""
+    message = f"command must be a finite (vx, vy) pair in m/s, got {command!r}"
+    try:
+        array = np.asarray(command, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(message) from None
+    if array.shape != (2,) or not np.all(np.isfinite(array)):
+        raise ValueError(message)
+    return array.copy()
+
+
 class CassieEnv(gym.Env):
     """Menagerie's Cassie with PD control at the physics rate and a policy at 40 Hz.
 
@@ -227,27 +240,24 @@ class CassieEnv(gym.Env):
 
     ## Reward
 
-    Zero: the reward is composed by the gait wrapper from what ``info`` reports each step:
-    ``foot_force`` (2, 3) summed contact force on each foot, N, world frame;
-    ``foot_velocity`` (2, 3) linear velocity of each foot body's center of mass, m/s (both
-    from sensors this env adds to the model: a contact sensor and a velocity sensor per foot,
-    read at the last physics step's forward pass, as contacts are); with
-    ``measure_foot_position``, ``foot_position`` (2, 3) each foot relative to the pelvis in the
-    heading frame; ``pelvis_velocity`` (3,) world;
-    ``pelvis_orientation`` (4,); ``target_orientation`` (4,) (straight ahead);
-    ``pelvis_angular_velocity`` (3,); ``pelvis_acceleration`` (3,), world, finite difference
-    over the step (no gravity); ``motor_torque`` (10,) motor-side torque, N*m; ``action`` and
-    ``previous_action``; ``command`` (2,); ``dt`` the simulated seconds of the step (also
-    ``env.unwrapped.dt``, as in Gymnasium's MuJoCo envs: ``frame_skip`` physics steps, the
-    policy rate being jittered per episode under randomization).
+    Zero: the reward is composed by the gait wrapper from what the env measured in the step,
+    ``info["step_record"]`` (a :class:`~sb3_gaits.envs.step_record.StepRecord`): foot forces
+    and foot velocities (from a contact sensor and a velocity sensor per foot that this env
+    adds to the model, read at the last physics step's forward pass, as contacts are), the
+    pelvis's velocity, orientation, angular velocity and acceleration (finite difference over
+    the step), the motor torques, the action and the previous one, the command, ``dt`` (the
+    simulated seconds of the step, also ``env.unwrapped.dt`` as in Gymnasium's MuJoCo envs:
+    ``frame_skip`` physics steps, the policy rate being jittered per episode under
+    randomization) and, with ``measure_foot_position``, the feet relative to the pelvis.
 
     ## Test conditions
 
     ``reset(options=...)`` takes ``friction`` (the ground's), ``floor_tilt`` ((roll, pitch),
-    rad) and ``payload`` (kg at the pelvis) for that episode, on top of the randomization's
-    draw; :meth:`apply_impulse` pushes the pelvis during the next step. ``terrain=`` adds
-    curbs, bumps, stairs or a crowned road to the scene (:mod:`sb3_gaits.envs.terrain`): the
-    floor then stays level (no slope is drawn), the boxes take the floor's friction, episodes
+    rad), ``payload`` (kg at the pelvis) and ``command`` ((vx, vy), m/s, also what a moving
+    start moves at) for that episode, on top of the randomization's draw;
+    :meth:`apply_impulse` pushes the pelvis during the next step. ``terrain=`` adds curbs,
+    bumps, stairs or a crowned road to the scene (:mod:`sb3_gaits.envs.terrain`): the floor
+    then stays level (no slope is drawn), the boxes take the floor's friction, episodes
     start on the ground under the start, and the fall height is measured from the ground
     under the pelvis. ``sb3-gaits robustness`` uses them.
 
@@ -276,7 +286,7 @@ class CassieEnv(gym.Env):
     | ``max_tilt`` | 0.35 | fall tilt of the pelvis from upright, rad (20 deg) |
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
     | ``width``, ``height`` | 480, 360 | ``rgb_array`` frame size |
-    | ``measure_foot_position`` | False | also report ``info["foot_position"]`` (multi-gait) |
+    | ``measure_foot_position`` | False | also record ``foot_position`` (multi-gait) |
     | ``target_scale`` | ``LEG_TARGET_SCALE`` | target range (rad) of each leg's five motors |
     | ``terrain`` | None | a terrain name (``"stairs-down-10cm"``) or ``Terrain`` |
 
@@ -327,9 +337,7 @@ class CassieEnv(gym.Env):
                 f"{', '.join(self.metadata['render_modes'])} or None"
             )
         if command is not None:
-            command = np.asarray(command, dtype=np.float64)
-            if command.shape != (2,) or not np.all(np.isfinite(command)):
-                raise ValueError(f"command must be a finite (vx, vy) pair, got {command!r}")
+            command = checked_command(command)
 
         if not 0.0 <= moving_start_prob <= 1.0:
             raise ValueError(f"moving_start_prob must be in [0, 1], got {moving_start_prob!r}")
@@ -450,9 +458,11 @@ class CassieEnv(gym.Env):
     # --- gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        options = options or {}
+        command = checked_command(options["command"]) if "command" in options else None
         rng = self.np_random
         sample = self.randomizer.sample(rng)
-        self._apply_reset_options(options or {})
+        self._apply_reset_options(options)
         self.frame_skip = max(1, round(self.nominal_frame_skip / sample.rate_factor))
         self.encoder_offset = sample.encoder_offset
         layout = ROBOT_LAYOUT
@@ -472,7 +482,10 @@ class CassieEnv(gym.Env):
         d.qpos[2] += self.ground_height_below(d.qpos[0], d.qpos[1])
         mujoco.mj_forward(self.model, d)
 
+        # Drawn even when the options set it, so that the episode's other draws stay the same.
         self.command = self._sample_command(rng)
+        if command is not None:
+            self.command = command
         # Drawn only when enabled, so that the default episodes stay those of earlier versions.
         if self.moving_start_prob > 0 and rng.random() < self.moving_start_prob:
             d.qvel[0:2] += rng.uniform(0.0, 1.0) * self.command
@@ -485,7 +498,7 @@ class CassieEnv(gym.Env):
         d.ctrl[:] = self._neutral_ctrl
         self._pelvis_velocity = d.qvel[0:3].copy()
         self._last_obs = self._observe()
-        info = self._info(np.zeros(3), self._action, fell=False, physics_error=False)
+        info = self._info(np.zeros(3), self._action, 0.0, fell=False, physics_error=False)
         info["dynamics"] = sample.describe()
         if self.render_mode == "human":
             self.render()
@@ -533,14 +546,16 @@ class CassieEnv(gym.Env):
             raise ValueError(f"impulse must be a finite (x, y, z) in N*s, got {impulse!r}")
         self._pending_impulse = impulse.copy()
 
-    def set_command(self, command: Sequence[float]) -> None:
-        """Command (vx, vy) in m/s from the next step on (a gait layer that draws commands
-        per gait, or a user steering the robot; the next reset draws again unless
-        ``command=`` fixed it)."""
-        command = np.asarray(command, dtype=np.float64)
-        if command.shape != (2,) or not np.all(np.isfinite(command)):
-            raise ValueError(f"command must be a finite (vx, vy) pair, got {command!r}")
-        self.command = command.copy()
+    def set_command(self, command: Sequence[float]) -> NDArray[np.float32]:
+        """Command (vx, vy) in m/s from the next step on (a gait layer that switches gaits
+        mid-episode, or a user steering the robot; the next reset draws again unless
+        ``command=`` fixed it). ``reset(options={"command": ...})`` sets an episode's.
+
+        :return: the current observation, which shows the new command.
+        """
+        self.command = checked_command(command)
+        self._last_obs[ROBOT_LAYOUT["command"]] = self.command
+        return self._last_obs.copy()
 
     def _sample_command(self, rng: np.random.Generator) -> NDArray[np.float64]:
         if self.fixed_command is not None:
@@ -583,8 +598,7 @@ class CassieEnv(gym.Env):
             self._pelvis_velocity = velocity
             self._last_obs = self._observe()
             fell = self._has_fallen()
-        info = self._info(acceleration, previous_action, fell=fell, physics_error=physics_error)
-        info["dt"] = dt
+        info = self._info(acceleration, previous_action, dt, fell=fell, physics_error=physics_error)
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), 0.0, fell or physics_error, False, info
@@ -673,26 +687,27 @@ class CassieEnv(gym.Env):
         out[:, 1] = c * rel[:, 1] - s * rel[:, 0]
         return out
 
-    def _info(self, acceleration, previous_action, *, fell: bool, physics_error: bool) -> dict:
+    def _info(
+        self, acceleration, previous_action, dt: float, *, fell: bool, physics_error: bool
+    ) -> dict:
         d = self.data
         qpos, qvel = d.qpos, d.qvel
-        return {
-            "foot_force": self.foot_forces(),
-            "foot_velocity": self.foot_velocities(),
-            "pelvis_velocity": qvel[0:3].copy(),
-            "pelvis_orientation": qpos[3:7].copy(),
-            "target_orientation": UPRIGHT.copy(),
-            "pelvis_angular_velocity": qvel[3:6].copy(),
-            "pelvis_acceleration": acceleration,
-            "motor_torque": d.actuator_force.copy(),
-            "action": self._action.copy(),
-            "previous_action": previous_action.copy(),
-            "command": self.command.copy(),
-            "dt": 0.0,
-            "fell": fell,
-            "physics_error": physics_error,
-            **({"foot_position": self._foot_positions()} if self.measure_foot_position else {}),
-        }
+        record = StepRecord(
+            foot_force=self.foot_forces(),
+            foot_velocity=self.foot_velocities(),
+            pelvis_velocity=qvel[0:3].copy(),
+            pelvis_orientation=qpos[3:7].copy(),
+            target_orientation=UPRIGHT.copy(),
+            pelvis_angular_velocity=qvel[3:6].copy(),
+            pelvis_acceleration=acceleration,
+            motor_torque=d.actuator_force.copy(),
+            action=self._action.copy(),
+            previous_action=previous_action.copy(),
+            command=self.command.copy(),
+            dt=dt,
+            foot_position=self._foot_positions() if self.measure_foot_position else None,
+        )
+        return {"step_record": record, "fell": fell, "physics_error": physics_error}
 
     # --- mirroring -------------------------------------------------------------------------------
     def _build_state_mirror(self) -> None:

@@ -1,10 +1,11 @@
 """The gait layer: clock and phase-ratio observations and the periodic reward, for any biped.
 
 :class:`PeriodicGaitWrapper` sees feet, not joints: it reads the measurements its inner env
-reports in ``info`` (``foot_force``, ``foot_velocity``, ``pelvis_velocity``, ...; see
-:class:`sb3_gaits.envs.cassie.CassieEnv`), and it uses the inner env's
-``observation_layout`` (with a ``command`` block), ``command`` attribute,
-``robot_observation_mirror`` and ``action_mirror`` (:class:`SignedPermutation` maps).
+reports as ``info["step_record"]`` (a :class:`~sb3_gaits.envs.step_record.StepRecord`: foot
+forces and velocities, pelvis state, torques, actions, command, dt) and ``info["fell"]`` /
+``info["physics_error"]``, and it uses the inner env's ``observation_layout``,
+``robot_observation_mirror`` and ``action_mirror`` (:class:`SignedPermutation` maps); the
+multi-gait layer also sets commands (``reset(options={"command": ...})``, ``set_command``).
 Another biped that offers the same serves as well.
 """
 
@@ -67,8 +68,8 @@ class PeriodicGaitWrapper(gym.Wrapper):
     ## Cycle time
 
     phi starts at 0 (or uniformly at random with ``random_start_phase``) and advances by the
-    simulated seconds of each step (``info["dt"]``) over the gait period, so execution-rate
-    jitter is seen by the clock.
+    simulated seconds of each step (``info["step_record"].dt``) over the gait period, so
+    execution-rate jitter is seen by the clock.
 
     :param env: the biped env.
     :param gait: a preset name (``sb3_gaits.GAITS``) or a :class:`GaitSpec`.
@@ -145,23 +146,31 @@ class PeriodicGaitWrapper(gym.Wrapper):
         phi, gait = self.phi, self.gait
         obs[-2] = math.sin(2.0 * math.pi * (phi + gait.theta_left))
         obs[-1] = math.sin(2.0 * math.pi * (phi + gait.theta_right))
-        # A subclass hook may have changed the command after the inner env observed it.
-        obs[self.observation_layout["command"]] = self.env.unwrapped.command
         return obs
 
     # --- gymnasium API ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        obs, info = self.env.reset(seed=seed, options=options)
+        if seed is not None:
+            # Draws made before the inner reset (a subclass's gait and command) come from the
+            # inner env's generator: seed it first, so that a seed fixes them too.
+            gym.Env.reset(self.env.unwrapped, seed=seed)
+        obs, info = self.env.reset(options=self._reset_options(dict(options or {})))
         self.phi = float(self.np_random.random()) if self.random_start_phase else 0.0
         self._on_reset(info)
         info["phi"] = self.phi
         return self._full_observation(obs), info
 
+    def _reset_options(self, options: dict[str, Any]) -> dict[str, Any]:
+        """Hook: the inner env's reset options (a subclass that draws a gait per episode adds
+        the episode's command)."""
+        return options
+
     def _on_reset(self, info: dict) -> None:
-        """Hook for subclasses that draw a new gait per episode."""
+        """Hook: what a subclass adds to the reset's ``info``."""
 
     def step(self, action):
         obs, _, terminated, truncated, info = self.env.step(action)
+        record = info["step_record"]
         if info["fell"] or info["physics_error"]:
             values, beta = [0.0] * len(self._reward_keys), 0.0
         else:
@@ -174,45 +183,42 @@ class PeriodicGaitWrapper(gym.Wrapper):
         # For gait-fidelity metrics: measured contact against the commanded schedule.
         threshold = self.contact_threshold**2
         info["foot_contact"] = np.array(
-            [x * x + y * y + z * z > threshold for x, y, z in info["foot_force"].tolist()]
+            [x * x + y * y + z * z > threshold for x, y, z in record.foot_force.tolist()]
         )
         info["expected_stance"] = self.gait.expected_stance(self.phi)
         info["commanded_offset"] = self.gait.phase_offset
         info["commanded_duty"] = self._duty.copy()
         info["commanded_touchdowns"] = self._touchdowns.copy()
         # The reward is for the cycle time the step was taken at; then the clock moves on.
-        self.phi = (self.phi + info["dt"] / self.gait.period) % 1.0
-        self._after_step(info)
-        return (
-            self._full_observation(obs),
-            reward,
-            terminated,
-            truncated,
-            info,
-        )
+        self.phi = (self.phi + record.dt / self.gait.period) % 1.0
+        obs = self._after_step(info, obs)
+        return self._full_observation(obs), reward, terminated, truncated, info
 
-    def _after_step(self, info: dict) -> None:
-        """Hook for subclasses that switch gaits mid-episode."""
+    def _after_step(self, info: dict, obs: NDArray) -> NDArray:
+        """Hook for subclasses that switch gaits mid-episode: the inner observation to build
+        the next observation from (the inner env's, refreshed when the command changed)."""
+        return obs
 
     # --- reward -----------------------------------------------------------------------------------
     #: Names of the weighted terms, in the order of :meth:`weighted_terms`.
     term_names: tuple[str, ...] = MEASUREMENT_NAMES
 
     def measurements(self, info: dict) -> NDArray[np.float64]:
-        """The Appendix q_i of one step from the inner env's ``info``, ``MEASUREMENT_NAMES``
-        order."""
+        """The Appendix q_i of one step from the inner env's ``info["step_record"]``,
+        ``MEASUREMENT_NAMES`` order."""
+        record = info["step_record"]
         return step_measurements(
-            info["foot_force"],
-            info["foot_velocity"],
-            info["command"],
-            info["pelvis_velocity"],
-            info["pelvis_orientation"],
-            info["target_orientation"],
-            info["action"],
-            info["previous_action"],
-            info["motor_torque"],
-            info["pelvis_angular_velocity"],
-            info["pelvis_acceleration"],
+            record.foot_force,
+            record.foot_velocity,
+            record.command,
+            record.pelvis_velocity,
+            record.pelvis_orientation,
+            record.target_orientation,
+            record.action,
+            record.previous_action,
+            record.motor_torque,
+            record.pelvis_angular_velocity,
+            record.pelvis_acceleration,
             self._omega,
             self.foot_force_scale,
             self.speed_error_scale,

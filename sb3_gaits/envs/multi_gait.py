@@ -4,6 +4,7 @@ one commanded gait, with the Appendix's transition penalties and R_multi."""
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -113,9 +114,10 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     ``info`` carries ``reward_standing_cost`` and ``reward_hop_symmetry`` besides the
     single-gait components, and ``gait_family``.
 
-    :param env: the biped env (measuring ``foot_position`` besides the single-gait keys, and
-        offering ``set_command``, ``fixed_command``, ``zero_command_prob`` and
-        ``command_range`` as :class:`~sb3_gaits.envs.cassie.CassieEnv` does).
+    :param env: the biped env (its step record with ``foot_position``, the reset option
+        ``command``, and ``set_command`` (returning the refreshed observation),
+        ``fixed_command``, ``zero_command_prob`` and ``command_range`` as
+        :class:`~sb3_gaits.envs.cassie.CassieEnv` offers them).
     :param weights: reward group weights and bias (:class:`RewardWeights`, or a mapping
         of some of its fields, e.g. ``{"cmd": 0.5}``, the rest staying at their defaults).
     :param gait: the one gait to command (see above); None draws gaits.
@@ -186,7 +188,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
 
     def set_gait(self, gait: str | GaitSpec) -> None:
         """Command ``gait`` (a name of :data:`MULTI_GAIT_NAMES` or a two-phase spec) from the
-        next step on; the cycle time carries on."""
+        next step on; the cycle time carries on (standing also commands zero speed)."""
         super().set_gait(multi_gait_spec(gait))
         if self.family == "stand":
             self.env.unwrapped.set_command((0.0, 0.0))
@@ -215,39 +217,48 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         vx = rng.uniform(*FAMILY_FORWARD_SPEEDS[family])
         return np.array([vx, rng.uniform(*inner.command_range[1])])
 
-    def _draw(self) -> None:
+    def _draw(self) -> NDArray[np.float64] | None:
+        """Draw the next gait; the command it needs, or None to keep the inner env's."""
         gait = self.sample_gait(self.np_random)
         super().set_gait(gait)
-        inner = self.env.unwrapped
         if self.family == "stand":
-            inner.set_command((0.0, 0.0))  # standing is standing still, whatever was fixed
-        elif inner.fixed_command is None:
-            inner.set_command(self.sample_command(self.np_random, gait))
+            return np.zeros(2)  # standing is standing still, whatever was fixed
+        if self.env.unwrapped.fixed_command is None:
+            return self.sample_command(self.np_random, gait)
+        return None
+
+    def _reset_options(self, options: dict[str, Any]) -> dict[str, Any]:
+        command = self._draw() if self.fixed_gait is None else None
+        if self.fixed_gait is not None and self.family == "stand":
+            command = np.zeros(2)
+        if command is not None and "command" not in options:  # a caller's command wins
+            options["command"] = command
+        return options
 
     def _on_reset(self, info: dict) -> None:
-        if self.fixed_gait is None:
-            self._draw()
-        elif self.family == "stand":
-            self.env.unwrapped.set_command((0.0, 0.0))
         info["gait_swing_ratio"] = self.gait.swing_ratio
         info["gait_offsets"] = self.gait.offsets
         info["gait_family"] = self.family
 
-    def _after_step(self, info: dict) -> None:
+    def _after_step(self, info: dict, obs: NDArray) -> NDArray:
         info["gait_family"] = self.family  # the gait this step was taken under
         if self.fixed_gait is None and self.np_random.random() < self.switch_prob:
-            self._draw()
+            command = self._draw()
+            if command is not None:
+                obs = self.env.unwrapped.set_command(command)
+        return obs
 
     term_names = MEASUREMENT_NAMES + TRANSITION_NAMES
 
     def weighted_terms(self, info: dict) -> tuple[NDArray, NDArray]:
-        if "foot_position" not in info:
+        foot_position = info["step_record"].foot_position
+        if foot_position is None:
             raise ValueError(
-                "MultiGaitWrapper needs the inner env to report info['foot_position'] "
+                "MultiGaitWrapper needs the inner env to measure the feet's positions "
                 "(CassieEnv(measure_foot_position=True))"
             )
         q = self.measurements(info)
-        err_sym = foot_symmetry_error(info["foot_position"])
+        err_sym = foot_symmetry_error(foot_position)
         transition = [
             float(q_standing_cost(err_sym, q[MEASUREMENT_NAMES.index("action_diff")])),
             float(q_hop_symmetry(err_sym, *self.gait.offsets)),
