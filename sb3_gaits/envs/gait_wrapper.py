@@ -150,15 +150,19 @@ class PeriodicGaitWrapper(gym.Wrapper):
 
     # --- gymnasium API ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if seed is not None:
-            # Draws made before the inner reset (a subclass's gait and command) come from the
-            # inner env's generator: seed it first, so that a seed fixes them too.
+        if seed is not None and self.draws_before_reset:
+            # The draws made before the inner reset (a subclass's gait and command) come from
+            # the inner env's generator: seed it first, so that the seed fixes them too.
             gym.Env.reset(self.env.unwrapped, seed=seed)
-        obs, info = self.env.reset(options=self._reset_options(dict(options or {})))
+            seed = None
+        obs, info = self.env.reset(seed=seed, options=self._reset_options(dict(options or {})))
         self.phi = float(self.np_random.random()) if self.random_start_phase else 0.0
         self._on_reset(info)
         info["phi"] = self.phi
         return self._full_observation(obs), info
+
+    #: whether :meth:`_reset_options` draws from the generator (then seeded before it runs).
+    draws_before_reset: bool = False
 
     def _reset_options(self, options: dict[str, Any]) -> dict[str, Any]:
         """Hook: the inner env's reset options (a subclass that draws a gait per episode adds

@@ -227,6 +227,8 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
             return self.sample_command(self.np_random, gait)
         return None
 
+    draws_before_reset = True
+
     def _reset_options(self, options: dict[str, Any]) -> dict[str, Any]:
         command = self._draw() if self.fixed_gait is None else None
         if self.fixed_gait is not None and self.family == "stand":
