@@ -572,7 +572,8 @@ def test_foot_force_scale_sets_the_force_kernel(env_id):
     env = gym.make(env_id, foot_force_scale=100.0)
     loaded = 0
     for w, gait, info in _weighted_random_steps(env, 4, 20):
-        q = q_foot_force(info["step_record"].foot_force, omega(gait.swing_ratio), 100.0)
+        om = float(omega(gait.swing_ratio))
+        q = np.array([q_foot_force(f, om, 100.0) for f in info["step_record"].foot_force])
         assert info["reward_foot_force_left"] == pytest.approx(w[0] * q[0], abs=1e-12)
         assert info["reward_foot_force_right"] == pytest.approx(w[1] * q[1], abs=1e-12)
         loaded += bool(0.05 < q.max() < 0.999)  # in the kernel's slope, not saturated

@@ -43,10 +43,12 @@ def test_kernels_match_appendix_table():
     assert q_standing_cost(0.1, 0.01) == pytest.approx(1 - np.exp(-0.3))
 
 
-def test_kernels_batch_over_leading_axes():
-    forces = np.random.default_rng(0).normal(size=(7, 2, 3)) * 20
-    assert q_foot_force(forces).shape == (7, 2)
-    np.testing.assert_allclose(q_foot_force(forces)[3, 1], q_foot_force(forces[3, 1]))
+def test_terms_take_one_steps_values_as_lists_or_arrays():
+    force = [3.0, 4.0, 0.0]
+    assert q_foot_force(np.array(force), 0.5) == q_foot_force(force, 0.5)
+    assert isinstance(q_torque(np.array([30.0, 40.0])), float)
+    with pytest.raises(ValueError):  # a quaternion against a 3-vector
+        q_orientation([1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0])
 
 
 def test_omega_regions():
@@ -140,52 +142,40 @@ def test_reward_bounded_by_zero_and_one(name):
                 assert -1e-12 <= multi_gait_reward(coef, m, w).total <= 1.0
 
 
-def test_step_measurements_match_the_per_term_kernels():
+def test_step_measurements_are_the_appendix_kernels_by_hand():
     from sb3_gaits.rewards import step_measurements
 
-    rng = np.random.default_rng(3)
-    for omega_value, force_scale, error_scale in (
-        (1.0, 10.0, 0.5),
-        (0.3, 10.0, 0.5),
-        (1.0, 100.0, 0.5),
-        (0.7, 100.0, 2.0),
-    ):
-        force, vel = rng.normal(size=(2, 3)) * force_scale * 1.5, rng.normal(size=(2, 3))
-        command, pelvis_vel = rng.normal(size=2), rng.normal(size=3)
-        quat = rng.normal(size=4)
-        quat /= np.linalg.norm(quat)
-        target = np.array([1.0, 0, 0, 0])
-        action, prev = rng.uniform(-1, 1, 30), rng.uniform(-1, 1, 30)
-        torque, ang, acc = rng.normal(size=10) * 5, rng.normal(size=3), rng.normal(size=3) * 3
-        q = step_measurements(
-            force,
-            vel,
-            command,
-            pelvis_vel,
-            quat,
-            target,
-            action,
-            prev,
-            torque,
-            ang,
-            acc,
-            omega_value,
-            force_scale,
-            error_scale,
-        )
-        expected = [
-            *q_foot_force(force, omega_value, force_scale),
-            *q_foot_speed(vel, omega_value),
-            q_speed_error(command[0], pelvis_vel[0], omega_value, error_scale),
-            q_speed_error(command[1], pelvis_vel[1], omega_value, error_scale),
-            q_orientation(quat, target),
-            q_action_diff(action, prev),
-            q_torque(torque),
-            q_pelvis_acc(ang, acc),
-        ]
-        np.testing.assert_allclose(q, expected, rtol=1e-12)
-        m = Measurements.from_array(q)
-        assert m.foot_speed == (q[2], q[3]) and m.pelvis_acc == q[9]
+    q = step_measurements(
+        foot_force=np.array([[0.0, 60.0, 80.0], [0.0, 0.0, 0.0]]),  # |f| = 100 N, 0
+        foot_velocity=np.array([[0.0, 0.0, 0.0], [0.3, 0.4, 0.0]]),  # 0, |v| = 0.5 m/s
+        command=np.array([1.0, 0.0]),
+        pelvis_velocity=np.array([0.75, 0.1, 0.0]),
+        pelvis_orientation=np.array([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)]),
+        target_orientation=np.array([1.0, 0, 0, 0]),
+        action=np.full(4, 0.1),
+        previous_action=np.zeros(4),  # ||a - a'|| = 0.2
+        torque=np.array([30.0, 40.0]),  # ||tau|| = 50
+        angular_velocity=np.array([0, 0, 2.0]),
+        linear_acceleration=np.array([0, 3.0, 4.0]),  # 2 + 5
+        omega=0.5,
+        foot_force_scale=100.0,
+        speed_error_scale=1.0,
+    )
+    by_hand = [
+        1 - np.exp(-0.5 * 1.0),  # 0.5 * (100 / 100)^2
+        0.0,
+        0.0,
+        1 - np.exp(-2 * 0.5 * 0.25),
+        1 - np.exp(-0.5 * 0.25 / 1.0),
+        1 - np.exp(-0.5 * 0.1 / 1.0),
+        1 - np.exp(-3 * 0.5),  # a quarter turn: (q . q_des)^2 = 1/2
+        1 - np.exp(-5 * 0.2),
+        1 - np.exp(-0.05 * 50),
+        1 - np.exp(-0.1 * 7),
+    ]
+    np.testing.assert_allclose(q, by_hand, rtol=1e-12, atol=1e-15)
+    m = Measurements.from_array(q)
+    assert m.foot_speed == (q[2], q[3]) and m.pelvis_acc == q[9]
 
 
 def test_reward_weights_from_a_mapping():

@@ -2,22 +2,22 @@
 
 Every measurement uses the kernel 1 - exp(-k * x) with x >= 0, so it lies in [0, 1): a cost
 that saturates. Coefficients (the sign and the phase) are applied in
-:mod:`sb3_gaits.rewards.composition`, not here. Pure numpy: inputs may be batched on leading
-axes; vector quantities (forces, actions, torques) reduce over the last axis.
+:mod:`sb3_gaits.rewards.composition`, not here. Each term is one function of one step's
+values (sequences of floats or 1-d arrays), the one implementation the environments use
+(through :func:`step_measurements`) and the tests check; map it over rows for logged arrays.
 """
 
 from __future__ import annotations
 
-import functools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
-# Rates k of the kernels 1 - exp(-k x), Appendix table. One place, shared by the per-term
-# functions below and by the one-call :func:`step_measurements` the environments use.
+# Rates k of the kernels 1 - exp(-k x), Appendix table.
 # Foot force, times omega, as a scale: the Appendix's ||f||^2 / 100 is (||f|| / 10 N)^2. At
 # Cassie's weight (~330 N; 100-200 N on a loaded foot) that kernel is flat (q_frc = 1 - e^-100),
 # so only a fully unloaded foot changes the reward; the training configs use a larger scale
@@ -33,8 +33,13 @@ TORQUE_RATE = 0.05  # on ||tau||
 PELVIS_ACC_RATE = 0.10  # on ||pelvis_rot|| + ||pelvis_acc||
 
 
-def _norm(x: ArrayLike) -> Array:
-    return np.linalg.norm(np.asarray(x, dtype=np.float64), axis=-1)
+def _kernel(rate: float, x: float) -> float:
+    return 1.0 - math.exp(-rate * x)
+
+
+def _squared_norm(vector: Sequence[float]) -> float:
+    x, y, z = vector
+    return x * x + y * y + z * z
 
 
 def omega(swing_ratio: ArrayLike) -> Array:
@@ -46,95 +51,93 @@ def omega(swing_ratio: ArrayLike) -> Array:
 
 
 def q_foot_force(
-    force: ArrayLike, omega: ArrayLike = 1.0, scale: float = PAPER_FOOT_FORCE_SCALE
-) -> Array:
+    force: Sequence[float], omega: float = 1.0, scale: float = PAPER_FOOT_FORCE_SCALE
+) -> float:
     """q_frc = 1 - exp(-omega * (||raw_foot_frc|| / scale)^2), force in N.
 
     The default scale, 10 N, is the Appendix table's ||raw_foot_frc||^2 / 100.
 
-    :param force: contact force vector(s) of one foot, shape (..., 3).
+    :param force: contact force (x, y, z) of one foot.
     :param omega: locomotion weight, see :func:`omega`.
     :param scale: force (N) at which q_frc reaches 1 - 1/e.
     """
-    return 1.0 - np.exp(-np.asarray(omega) * (_norm(force) / scale) ** 2)
+    return _kernel(omega / (scale * scale), _squared_norm(force))
 
 
-def q_foot_speed(velocity: ArrayLike, omega: ArrayLike = 1.0) -> Array:
+def q_foot_speed(velocity: Sequence[float], omega: float = 1.0) -> float:
     """q_spd = 1 - exp(-2 * omega * ||raw_foot_spd||^2) (Appendix table), velocity in m/s.
 
-    :param velocity: linear velocity vector(s) of one foot, shape (..., 3).
+    :param velocity: linear velocity (x, y, z) of one foot.
     :param omega: locomotion weight, see :func:`omega`.
     """
-    return 1.0 - np.exp(-SPEED_RATE * np.asarray(omega) * _norm(velocity) ** 2)
+    return _kernel(SPEED_RATE * omega, _squared_norm(velocity))
 
 
 def q_speed_error(
-    desired: ArrayLike,
-    actual: ArrayLike,
-    omega: ArrayLike = 1.0,
+    desired: float,
+    actual: float,
+    omega: float = 1.0,
     scale: float = PAPER_SPEED_ERROR_SCALE,
-) -> Array:
+) -> float:
     """q_xdot / q_ydot = 1 - exp(-omega * |desired - actual| / scale), in m/s.
 
     The default scale, 0.5 m/s, is the Appendix table's 1 - exp(-2 * omega * |error|).
 
     :param scale: speed error (m/s, at omega = 1) at which q reaches 1 - 1/e.
     """
-    error = np.abs(np.asarray(desired, dtype=np.float64) - np.asarray(actual, dtype=np.float64))
-    return 1.0 - np.exp(-np.asarray(omega) * error / scale)
+    return _kernel(omega / scale, abs(desired - actual))
 
 
-def q_orientation(quat: ArrayLike, quat_desired: ArrayLike) -> Array:
+def q_orientation(quat: Sequence[float], quat_desired: Sequence[float]) -> float:
     """q_orientation = 1 - exp(-3 * (1 - (quat_actual . quat_des)^2)) (Appendix table).
 
     The squared dot product makes q and -q (the same rotation) equally good.
 
-    :param quat: unit quaternion(s) (w, x, y, z), shape (..., 4).
-    :param quat_desired: desired unit quaternion(s), shape (..., 4).
+    :param quat: unit quaternion (w, x, y, z).
+    :param quat_desired: desired unit quaternion.
     """
-    dot = np.sum(np.asarray(quat, dtype=np.float64) * np.asarray(quat_desired), axis=-1)
-    return 1.0 - np.exp(-ORIENTATION_RATE * (1.0 - dot**2))
+    (w, x, y, z), (a, b, c, d) = quat, quat_desired
+    dot = w * a + x * b + y * c + z * d
+    return _kernel(ORIENTATION_RATE, 1.0 - dot * dot)
 
 
-def q_action_diff(action: ArrayLike, previous_action: ArrayLike) -> Array:
+def q_action_diff(action: Sequence[float], previous_action: Sequence[float]) -> float:
     """q_action_diff = 1 - exp(-5 * ||a_t - a_{t-1}||) (Appendix table)."""
-    diff = np.asarray(action, dtype=np.float64) - np.asarray(previous_action, dtype=np.float64)
-    return 1.0 - np.exp(-ACTION_DIFF_RATE * _norm(diff))
+    return _kernel(ACTION_DIFF_RATE, math.dist(action, previous_action))
 
 
-def q_torque(torque: ArrayLike) -> Array:
+def q_torque(torque: Sequence[float]) -> float:
     """q_torque = 1 - exp(-0.05 * ||tau||) (Appendix table), joint torques in N*m."""
-    return 1.0 - np.exp(-TORQUE_RATE * _norm(torque))
+    return _kernel(TORQUE_RATE, math.hypot(*torque))
 
 
-def q_pelvis_acc(angular_velocity: ArrayLike, linear_acceleration: ArrayLike) -> Array:
+def q_pelvis_acc(angular_velocity: Sequence[float], linear_acceleration: Sequence[float]) -> float:
     """q_pelvis_acc = 1 - exp(-0.1 * (||pelvis_rot|| + ||pelvis_acc||)) (Appendix table).
 
-    :param angular_velocity: pelvis rotational velocity, rad/s, shape (..., 3).
+    :param angular_velocity: pelvis rotational velocity, rad/s, (3,).
     :param linear_acceleration: pelvis translational acceleration without gravity, m/s^2.
     """
-    return 1.0 - np.exp(-PELVIS_ACC_RATE * (_norm(angular_velocity) + _norm(linear_acceleration)))
+    norms = math.hypot(*angular_velocity) + math.hypot(*linear_acceleration)
+    return _kernel(PELVIS_ACC_RATE, norms)
 
 
-def q_hop_symmetry(err_sym: ArrayLike, theta_left: ArrayLike, theta_right: ArrayLike) -> Array:
+def q_hop_symmetry(err_sym: float, theta_left: float, theta_right: float) -> float:
     """q_hop_sym = 1 - exp(-err_sym * exp(-5 |sin(2 pi (theta_left - theta_right))|)) (Appendix).
 
     Active only when the offsets nearly match (hopping); ``err_sym`` is the distance between the
     feet in the sagittal and transverse planes, in m.
     """
-    gate = np.exp(
-        -5.0 * np.abs(np.sin(2.0 * np.pi * (np.asarray(theta_left) - np.asarray(theta_right))))
-    )
-    return 1.0 - np.exp(-np.asarray(err_sym, dtype=np.float64) * gate)
+    gate = math.exp(-5.0 * abs(math.sin(2.0 * math.pi * (theta_left - theta_right))))
+    return _kernel(gate, err_sym)
 
 
-def q_standing_cost(err_sym: ArrayLike, action_diff: ArrayLike) -> Array:
+def q_standing_cost(err_sym: float, action_diff: float) -> float:
     """q_standing_cost = 1 - exp(-(err_sym + 20 * q_action_diff)) (Appendix).
 
     :param err_sym: foot distance in the sagittal and transverse planes, m.
     :param action_diff: the measurement :func:`q_action_diff` of this step.
     """
-    return 1.0 - np.exp(-(np.asarray(err_sym, dtype=np.float64) + 20.0 * np.asarray(action_diff)))
+    return _kernel(1.0, err_sym + 20.0 * action_diff)
 
 
 def step_measurements(
@@ -153,11 +156,10 @@ def step_measurements(
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
 ) -> Array:
-    """All Appendix measurements of one step, for one robot (not batched).
+    """All Appendix measurements of one step, for one robot, through the per-term functions.
 
-    The same numbers as the per-term functions above (tests check it) in plain Python floats:
-    environments evaluate it every step on a handful of 2- and 3-vectors, where each numpy
-    call costs more than the arithmetic (measured: 9.5 against 20 us a call).
+    The arrays become Python floats once, here: each term is a few operations on 2- to
+    30-vectors, where per-element numpy calls would cost more than the arithmetic.
 
     :param foot_force: (2, 3) contact force of the left and right foot, N.
     :param foot_velocity: (2, 3) linear velocity of each foot, m/s.
@@ -176,53 +178,25 @@ def step_measurements(
     :return: array of 10 q values: force left, force right, speed left, speed right, x speed,
         y speed, orientation, action difference, torque, pelvis acceleration.
     """
-    (f0, f1, f2), (g0, g1, g2) = np.asarray(foot_force).tolist()
-    (u0, u1, u2), (v0, v1, v2) = np.asarray(foot_velocity).tolist()
-    q0, q1, q2, q3 = np.asarray(pelvis_orientation).tolist()
-    t0, t1, t2, t3 = np.asarray(target_orientation).tolist()
-    dot = q0 * t0 + q1 * t1 + q2 * t2 + q3 * t3
-    diff = np.subtract(action, previous_action)
-    torque = np.asarray(torque, dtype=np.float64)
-    w0, w1, w2 = np.asarray(angular_velocity).tolist()
-    a0, a1, a2 = np.asarray(linear_acceleration).tolist()
-    x = (
-        f0 * f0 + f1 * f1 + f2 * f2,
-        g0 * g0 + g1 * g1 + g2 * g2,
-        u0 * u0 + u1 * u1 + u2 * u2,
-        v0 * v0 + v1 * v1 + v2 * v2,
-        abs(command[0] - pelvis_velocity[0]),
-        abs(command[1] - pelvis_velocity[1]),
-        1.0 - dot * dot,
-        math.sqrt(float(diff @ diff)),
-        math.sqrt(float(torque @ torque)),
-        math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) + math.sqrt(a0 * a0 + a1 * a1 + a2 * a2),
-    )
-    exp = math.exp
+    omega = float(omega)
+    force_left, force_right = np.asarray(foot_force).tolist()
+    speed_left, speed_right = np.asarray(foot_velocity).tolist()
+    (cx, cy), (vx, vy) = np.asarray(command)[:2].tolist(), np.asarray(pelvis_velocity)[:2].tolist()
     return np.array(
         [
-            1.0 - exp(-k * v)
-            for k, v in zip(
-                _rates(float(omega), float(foot_force_scale), float(speed_error_scale)),
-                x,
-                strict=True,
-            )
+            q_foot_force(force_left, omega, foot_force_scale),
+            q_foot_force(force_right, omega, foot_force_scale),
+            q_foot_speed(speed_left, omega),
+            q_foot_speed(speed_right, omega),
+            q_speed_error(cx, vx, omega, speed_error_scale),
+            q_speed_error(cy, vy, omega, speed_error_scale),
+            q_orientation(
+                np.asarray(pelvis_orientation).tolist(), np.asarray(target_orientation).tolist()
+            ),
+            q_action_diff(np.asarray(action).tolist(), np.asarray(previous_action).tolist()),
+            q_torque(np.asarray(torque).tolist()),
+            q_pelvis_acc(
+                np.asarray(angular_velocity).tolist(), np.asarray(linear_acceleration).tolist()
+            ),
         ]
-    )
-
-
-@functools.lru_cache(maxsize=256)
-def _rates(omega: float, foot_force_scale: float, speed_error_scale: float) -> tuple[float, ...]:
-    force_rate = omega / foot_force_scale**2
-    speed_error_rate = omega / speed_error_scale
-    return (
-        force_rate,
-        force_rate,
-        SPEED_RATE * omega,
-        SPEED_RATE * omega,
-        speed_error_rate,
-        speed_error_rate,
-        ORIENTATION_RATE,
-        ACTION_DIFF_RATE,
-        TORQUE_RATE,
-        PELVIS_ACC_RATE,
     )
