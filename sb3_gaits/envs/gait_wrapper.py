@@ -27,11 +27,11 @@ from sb3_gaits.rewards import (
     MEASUREMENT_NAMES,
     GaitSpec,
     RewardWeights,
-    component_weights,
     make_gait,
     step_measurements,
 )
 from sb3_gaits.rewards import omega as locomotion_weight
+from sb3_gaits.rewards.composition import RewardBreakdown, no_reward, single_gait_reward
 from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
 
 
@@ -105,7 +105,8 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self.speed_error_scale = _positive_scale(
             "speed_error_scale", speed_error_scale, "speed in m/s"
         )
-        self._reward_keys = [f"reward_{name}" for name in self.term_names]
+        self._reward_keys = [f"reward_{name}" for name in (*self.term_names, "bias")]
+        self._no_reward = no_reward(self.term_names)
         self._use_gait(make_gait(gait))
         self.weights = RewardWeights.coerce(weights)
         self.random_start_phase = bool(random_start_phase)
@@ -175,14 +176,9 @@ class PeriodicGaitWrapper(gym.Wrapper):
     def step(self, action):
         obs, _, terminated, truncated, info = self.env.step(action)
         record = info["step_record"]
-        if info["fell"] or info["physics_error"]:
-            values, beta = [0.0] * len(self._reward_keys), 0.0
-        else:
-            w, q = self.weighted_terms(info)
-            values, beta = (w * q).tolist(), self.weights.beta
-        info.update(zip(self._reward_keys, values, strict=True))
-        info["reward_bias"] = beta
-        reward = beta + sum(values)
+        earned = self._no_reward if info["fell"] or info["physics_error"] else self.reward(info)
+        info.update(zip(self._reward_keys, earned.components.values(), strict=True))
+        reward = earned.total
         info["phi"] = self.phi
         # For gait-fidelity metrics: measured contact against the commanded schedule.
         threshold = self.contact_threshold**2
@@ -204,7 +200,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         return obs
 
     # --- reward -----------------------------------------------------------------------------------
-    #: Names of the weighted terms, in the order of :meth:`weighted_terms`.
+    #: Names of the weighted terms, in the order of :meth:`reward`'s components.
     term_names: tuple[str, ...] = MEASUREMENT_NAMES
 
     def measurements(self, info: dict) -> NDArray[np.float64]:
@@ -228,10 +224,10 @@ class PeriodicGaitWrapper(gym.Wrapper):
             self.speed_error_scale,
         )
 
-    def weighted_terms(self, info: dict) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(w_i, q_i) of this step: R = beta + sum_i w_i q_i (see ``component_weights``)."""
+    def reward(self, info: dict) -> RewardBreakdown:
+        """E[R] of this step (:func:`~sb3_gaits.rewards.composition.single_gait_reward`)."""
         coefficients = self.gait.expected_coefficients(self.phi)
-        return component_weights(coefficients, self.weights), self.measurements(info)
+        return single_gait_reward(coefficients, self.measurements(info), self.weights)
 
     # --- mirroring -------------------------------------------------------------------------------
     def _build_mirrors(self) -> None:

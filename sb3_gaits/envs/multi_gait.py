@@ -16,12 +16,12 @@ from sb3_gaits.rewards import (
     TRANSITION_NAMES,
     GaitSpec,
     RewardWeights,
-    component_weights,
     make_gait,
     q_hop_symmetry,
     q_standing_cost,
     two_beat_gait,
 )
+from sb3_gaits.rewards.composition import RewardBreakdown, multi_gait_reward
 from sb3_gaits.rewards.gait import DEFAULT_KAPPA
 from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
 
@@ -252,7 +252,8 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
 
     term_names = MEASUREMENT_NAMES + TRANSITION_NAMES
 
-    def weighted_terms(self, info: dict) -> tuple[NDArray, NDArray]:
+    def reward(self, info: dict) -> RewardBreakdown:
+        """E[R_multi] of this step (:func:`~sb3_gaits.rewards.composition.multi_gait_reward`)."""
         foot_position = info["step_record"].foot_position
         if foot_position is None:
             raise ValueError(
@@ -262,8 +263,10 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         q = self.measurements(info)
         err_sym = foot_symmetry_error(foot_position)
         transition = [
-            float(q_standing_cost(err_sym, q[MEASUREMENT_NAMES.index("action_diff")])),
-            float(q_hop_symmetry(err_sym, *self.gait.offsets)),
+            q_standing_cost(float(err_sym), float(q[MEASUREMENT_NAMES.index("action_diff")])),
+            q_hop_symmetry(float(err_sym), *self.gait.offsets),
         ]
-        w = component_weights(self.gait.expected_coefficients(self.phi), self.weights, self._omega)
-        return w, np.concatenate([q, transition])
+        coefficients = self.gait.expected_coefficients(self.phi)
+        return multi_gait_reward(
+            coefficients, np.concatenate([q, transition]), self._omega, self.weights
+        )

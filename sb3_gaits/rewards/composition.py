@@ -226,37 +226,56 @@ def component_weights(
 
 def single_gait_reward(
     coefficients: ArrayLike,
-    measurements: Measurements,
+    measurements: Measurements | ArrayLike,
     weights: RewardWeights | Mapping[str, float] | None = None,
 ) -> RewardBreakdown:
     """E[R] = w_b E[R_bipedal] + w_c R_cmd + w_s R_smooth + beta (Sec. IV, Appendix weights).
 
     :param coefficients: E[C] of both feet at this step, shape (2, 2), from
         :meth:`GaitSpec.expected_coefficients`.
-    :param measurements: the q_i of this step.
+    :param measurements: the q_i of this step: :class:`Measurements`, or the 10 values of
+        :func:`sb3_gaits.rewards.terms.step_measurements`.
     :param weights: group weights and bias.
     """
     weights = RewardWeights.coerce(weights)
     w = component_weights(coefficients, weights)
-    return compose_reward(
-        weights.beta, zip(MEASUREMENT_NAMES, w, measurements.as_array()[:10], strict=True)
-    )
+    q = _measurement_array(measurements)[: len(MEASUREMENT_NAMES)]
+    return _weighted_sum(weights.beta, MEASUREMENT_NAMES, w * q)
 
 
 def multi_gait_reward(
     coefficients: ArrayLike,
-    measurements: Measurements,
+    measurements: Measurements | ArrayLike,
     locomotion_weight: float,
     weights: RewardWeights | Mapping[str, float] | None = None,
 ) -> RewardBreakdown:
     """E[R_multi] of the Appendix: the single-gait sum plus the transition penalties.
 
     :param coefficients: E[C] of both feet, shape (2, 2).
-    :param measurements: the q_i of this step, with ``hop_symmetry`` and ``standing_cost``.
+    :param measurements: the q_i of this step with ``standing_cost`` and ``hop_symmetry``:
+        :class:`Measurements`, or 12 values in ``MEASUREMENT_NAMES + TRANSITION_NAMES`` order.
     :param locomotion_weight: omega of the commanded swing ratio (:func:`terms.omega`).
     :param weights: group weights and bias.
     """
     weights = RewardWeights.coerce(weights)
     w = component_weights(coefficients, weights, locomotion_weight)
-    names = MEASUREMENT_NAMES + TRANSITION_NAMES
-    return compose_reward(weights.beta, zip(names, w, measurements.as_array(), strict=True))
+    q = _measurement_array(measurements)
+    return _weighted_sum(weights.beta, MEASUREMENT_NAMES + TRANSITION_NAMES, w * q)
+
+
+def _measurement_array(measurements: Measurements | ArrayLike) -> NDArray[np.float64]:
+    if isinstance(measurements, Measurements):
+        return measurements.as_array()
+    return np.asarray(measurements, dtype=np.float64)
+
+
+def _weighted_sum(beta: float, names: tuple[str, ...], values: NDArray) -> RewardBreakdown:
+    """The breakdown of beta + sum(values); names are fixed and unique (no check needed)."""
+    components = dict(zip(names, values.tolist(), strict=True))
+    components["bias"] = float(beta)
+    return RewardBreakdown(total=float(sum(components.values())), components=components)
+
+
+def no_reward(names: tuple[str, ...]) -> RewardBreakdown:
+    """The breakdown of a step that earns nothing (a fall): every component and the bias 0."""
+    return RewardBreakdown(total=0.0, components=dict.fromkeys((*names, "bias"), 0.0))
