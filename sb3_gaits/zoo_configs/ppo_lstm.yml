@@ -125,4 +125,27 @@ CassieHop-v0:
       why: the smaller learning rate the hop run settled with from 21.75M
       hyperparams: {learning_rate: 5.0e-5}
 CassieGallop-v0: *paper
-CassieSkip-v0: *paper
+# The skip run's starting recipe (issue: the skip agent), from a warm start of the shipped walk
+# agent across observation sizes:
+#   sb3-gaits warm-start trained_agents/ppo_lstm/CassieWalk-v0_1/CassieWalk-v0.zip \
+#       logs/skip_start --gait skip
+#   python -m sb3_gaits.train --gait skip -i logs/skip_start/rl_model_0_steps.zip \
+#       --vec-env actor-workers
+# Untried: its stages are the lessons of the walk and hop runs, to be amended with what the
+# skip run shows (each amendment a stage, with its why).
+CassieSkip-v0:
+  <<: *paper
+  schedule:
+    - from: 0
+      why: >-
+        the hop's lesson for a gait the walk must leave: E[R_bipedal] weight 1.5 over R_cmd 1.0
+        (at the walk's own weights the hop walked and stood for 7.5M samples); the bar's
+        speeds, 0.5 and 1.0 m/s, inside the commands (0 to 1.2 m/s); the walk's speed kernel
+        of 1.0 m/s and a quarter of the episodes starting in motion, as the walk and the hop
+        trained; the paper's learning rate
+      env_kwargs:
+        command_range: [[0.0, 1.2], [-0.3, 0.3]]
+        moving_start_prob: 0.25
+        speed_error_scale: 1.0
+        weights: {cmd: 1.0, bipedal: 1.5}
+      hyperparams: {learning_rate: 1.0e-4}
