@@ -27,7 +27,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sb3_gaits.actor_workers import ActorWorkerVecEnv, ObservationNormalizer
+from sb3_gaits.actor_workers import ActorWorkerVecEnv, ObservationNormalizer, RolloutSegment
 from sb3_gaits.policies import sample_gaussian
 from sb3_gaits.ppo_mirror.buffers import Timeout, TrajectoryRolloutBuffer
 
@@ -174,8 +174,8 @@ class ActorWorkerCollector(RolloutCollector):
     and hands to the callbacks are normalized the same way, so the critic values them as the
     actor saw them. The observation statistics then take in all of the rollout's observations
     in one update, before the replay; the replay leaves them alone (it runs with
-    ``VecNormalize.norm_obs`` off, which also spares it a per-step update that would cost
-    about 4% of the training rate, measured).
+    ``VecNormalize.norm_obs`` off, which also spares it a per-step update whose cost showed in
+    the training rate, ``BENCHMARKS.md``).
     """
 
     def collect(self, model, env, callback, buffer, n_steps) -> bool:
@@ -184,13 +184,35 @@ class ActorWorkerCollector(RolloutCollector):
         model.policy.set_training_mode(False)
         buffer.reset()
         callback.on_rollout_start()
-        normalizer = (
-            ObservationNormalizer.from_running_stats(
+        normalizer = None
+        if vec_normalize is not None and vec_normalize.norm_obs:
+            normalizer = ObservationNormalizer.from_running_stats(
                 vec_normalize.obs_rms, vec_normalize.clip_obs, vec_normalize.epsilon
             )
-            if vec_normalize is not None and vec_normalize.norm_obs
-            else None
+        segments = self._collect_segments(model, workers, normalizer, buffer, n_steps)
+
+        def as_seen(obs: np.ndarray) -> np.ndarray:
+            return normalizer(obs) if normalizer is not None else obs
+
+        next_obs = np.stack([s.raw_next_observations for s in segments], axis=1)
+        if normalizer is not None and vec_normalize.training:
+            vec_normalize.obs_rms.update(next_obs.reshape(-1, next_obs.shape[-1]))
+        if not self._replay(model, env, callback, buffer, segments, as_seen, as_seen(next_obs)):
+            return False
+        model._last_obs = as_seen(np.stack([s.final_raw_observation for s in segments]))
+        model._last_episode_starts = np.stack([s.dones[-1] for s in segments])
+        actor_state = tuple(
+            th.as_tensor(
+                np.stack([s.final_state[k] for s in segments], axis=1), device=model.device
+            )
+            for k in (0, 1)
         )
+        self.finish(model, callback, buffer, actor_state)
+        return True
+
+    @staticmethod
+    def _collect_segments(model, workers, normalizer, buffer, n_steps) -> list[RolloutSegment]:
+        """The workers' segments, their steps written into the buffer."""
         segments = workers.collect_segments(
             model.policy.actor_copy(),
             normalizer,
@@ -207,16 +229,14 @@ class ActorWorkerCollector(RolloutCollector):
             buffer.episode_starts[:, i] = segment.episode_starts
             buffer.hidden_states_pi[segment.state_steps, :, i] = segment.state_h
             buffer.cell_states_pi[segment.state_steps, :, i] = segment.state_c
+        return segments
 
-        def as_seen(obs: np.ndarray) -> np.ndarray:
-            return normalizer(obs) if normalizer is not None else obs
-
-        next_obs = np.stack([s.raw_next_observations for s in segments], axis=1)
-        if normalizer is not None and vec_normalize.training:
-            vec_normalize.obs_rms.update(next_obs.reshape(-1, next_obs.shape[-1]))
-        next_obs = as_seen(next_obs)
+    def _replay(self, model, env, callback, buffer, segments, as_seen, next_obs) -> bool:
+        """Step the recorded rollout through the VecEnv stack and the per-step bookkeeping;
+        False when a callback stopped training."""
+        workers: ActorWorkerVecEnv = env.venv if isinstance(env, VecNormalize) else env
         with workers.replaying(segments) as terminal_observations, _observations_as_seen(env):
-            for step in range(n_steps):
+            for step in range(len(next_obs)):
                 _, rewards, dones, infos = env.step(buffer.actions[step])
                 for i, obs in terminal_observations[step].items():
                     infos[i]["terminal_observation"] = as_seen(obs)
@@ -224,14 +244,4 @@ class ActorWorkerCollector(RolloutCollector):
                     model, callback, buffer, step, rewards, dones, infos, next_obs[step]
                 ):
                     return False
-        final = np.stack([s.final_raw_observation for s in segments])
-        model._last_obs = as_seen(final)
-        model._last_episode_starts = np.stack([s.dones[-1] for s in segments])
-        actor_state = tuple(
-            th.as_tensor(
-                np.stack([s.final_state[k] for s in segments], axis=1), device=model.device
-            )
-            for k in (0, 1)
-        )
-        self.finish(model, callback, buffer, actor_state)
         return True
