@@ -93,3 +93,37 @@ def test_the_collector_follows_the_vec_env():
         assert isinstance(RolloutCollector.for_env(VecNormalize(workers)), ActorWorkerCollector)
     finally:
         workers.close()
+
+
+def test_a_callback_that_stops_the_worker_rollout_leaves_vec_normalize_as_it_was():
+    import gymnasium as gym
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from sb3_gaits.actor_workers import ActorWorkerVecEnv
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    class StopAtFive(BaseCallback):
+        def _on_step(self):
+            return self.n_calls < 5
+
+    venv = VecNormalize(ActorWorkerVecEnv([lambda: gym.make("Pendulum-v1")] * 2))
+    model = MirrorRecurrentPPO(
+        "PDGainLstmPolicy",
+        venv,
+        n_steps=32,
+        trajectories_per_batch=4,
+        mirror_coef=0.0,
+        policy_kwargs=dict(lstm_hidden_size=8, n_lstm_layers=1),
+    )
+    try:
+        model.learn(64, callback=StopAtFive())
+        assert model.num_timesteps == 5 * 2  # stopped in the replay, at the fifth step
+        assert venv.norm_obs  # the replay's switch is undone
+        before = venv.obs_rms.count
+        venv.reset()  # and the envs step for real again, through VecNormalize
+        for _ in range(3):
+            venv.step(np.zeros((2, 1)))
+        assert venv.obs_rms.count == pytest.approx(before + 2 + 3 * 2)
+    finally:
+        venv.close()
