@@ -47,6 +47,18 @@
         why: 'the hop run''s final weights (R_cmd 1.0, E[R_bipedal] 1.5): with the
           walk''s R_cmd 3.0 the gait terms would weigh too little for the policy to
           leave its walk; the walk''s last speed kernel (1.25 m/s)'
+      - env_kwargs:
+          multi_gait_kwargs:
+            offset_probs:
+            - 0.45
+            - 0.35
+            - 0.2
+        from: 7000000
+        why: 'more hop draws (hop 0.31 -> 0.40 of the drawn gaits, taken from the
+          offsets between walk and hop: the gallop family 0.23 -> 0.13, walk and run
+          unchanged): from 1.5M to 6.75M the hop''s training contact agreement stayed
+          at 0.50 to 0.52, what alternating feet score, while walk rose to 0.87, run
+          to 0.76 and gallop to 0.69'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
