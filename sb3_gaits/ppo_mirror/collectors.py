@@ -35,6 +35,12 @@ if TYPE_CHECKING:
     from sb3_gaits.ppo_mirror.ppo_mirror import MirrorRecurrentPPO
 
 
+def _actor_workers(env: VecEnv) -> ActorWorkerVecEnv | None:
+    """The ``ActorWorkerVecEnv`` of ``env``, bare or inside one ``VecNormalize``, or None."""
+    base = env.venv if isinstance(env, VecNormalize) else env
+    return base if isinstance(base, ActorWorkerVecEnv) else None
+
+
 @contextmanager
 def _observations_as_seen(env: VecEnv) -> Iterator[None]:
     """While open, a ``VecNormalize`` at the top of ``env`` leaves observations and their
@@ -67,10 +73,7 @@ class RolloutCollector(ABC):
     def for_env(env: VecEnv) -> RolloutCollector:
         """The collector for ``env``: the worker one for an ``ActorWorkerVecEnv``, bare or
         inside one ``VecNormalize``; else the in-process one."""
-        base = env.venv if isinstance(env, VecNormalize) else env
-        return (
-            ActorWorkerCollector() if isinstance(base, ActorWorkerVecEnv) else InProcessCollector()
-        )
+        return ActorWorkerCollector() if _actor_workers(env) is not None else InProcessCollector()
 
     @staticmethod
     def after_step(
@@ -180,7 +183,7 @@ class ActorWorkerCollector(RolloutCollector):
 
     def collect(self, model, env, callback, buffer, n_steps) -> bool:
         vec_normalize = env if isinstance(env, VecNormalize) else None
-        workers: ActorWorkerVecEnv = env.venv if vec_normalize is not None else env
+        workers = _actor_workers(env)
         model.policy.set_training_mode(False)
         buffer.reset()
         callback.on_rollout_start()
@@ -197,7 +200,9 @@ class ActorWorkerCollector(RolloutCollector):
         next_obs = np.stack([s.raw_next_observations for s in segments], axis=1)
         if normalizer is not None and vec_normalize.training:
             vec_normalize.obs_rms.update(next_obs.reshape(-1, next_obs.shape[-1]))
-        if not self._replay(model, env, callback, buffer, segments, as_seen, as_seen(next_obs)):
+        if not self._replay(
+            model, env, workers, callback, buffer, segments, as_seen, as_seen(next_obs)
+        ):
             return False
         model._last_obs = as_seen(np.stack([s.final_raw_observation for s in segments]))
         model._last_episode_starts = np.stack([s.dones[-1] for s in segments])
@@ -231,10 +236,9 @@ class ActorWorkerCollector(RolloutCollector):
             buffer.cell_states_pi[segment.state_steps, :, i] = segment.state_c
         return segments
 
-    def _replay(self, model, env, callback, buffer, segments, as_seen, next_obs) -> bool:
-        """Step the recorded rollout through the VecEnv stack and the per-step bookkeeping;
-        False when a callback stopped training."""
-        workers: ActorWorkerVecEnv = env.venv if isinstance(env, VecNormalize) else env
+    def _replay(self, model, env, workers, callback, buffer, segments, as_seen, next_obs) -> bool:
+        """Step the recorded rollout through the VecEnv stack (``env``, over ``workers``) and
+        the per-step bookkeeping; False when a callback stopped training."""
         with workers.replaying(segments) as terminal_observations, _observations_as_seen(env):
             for step in range(len(next_obs)):
                 _, rewards, dones, infos = env.step(buffer.actions[step])

@@ -158,13 +158,16 @@ def compose_reward(beta: float, terms: Iterable[tuple[str, float, float]]) -> Re
     :param terms: ``(name, w_i, q_i)`` triples; names must be unique.
     :raises ValueError: on a repeated name.
     """
-    components: dict[str, float] = {}
-    for name, weight, measurement in terms:
-        if name in components or name == "bias":
+    terms = list(terms)
+    seen = {"bias"}
+    for name, _, _ in terms:
+        if name in seen:
             raise ValueError(f"reward component {name!r} appears twice")
-        components[name] = float(weight) * float(measurement)
-    components["bias"] = float(beta)
-    return RewardBreakdown(total=float(sum(components.values())), components=components)
+        seen.add(name)
+    names = tuple(name for name, _, _ in terms)
+    weights = np.array([w for _, w, _ in terms], dtype=np.float64)
+    measurements = np.array([q for _, _, q in terms], dtype=np.float64)
+    return _weighted_sum(beta, names, weights * measurements)
 
 
 #: Order of the Appendix measurements, as :func:`sb3_gaits.rewards.terms.step_measurements`
@@ -270,7 +273,8 @@ def _measurement_array(measurements: Measurements | ArrayLike) -> NDArray[np.flo
 
 
 def _weighted_sum(beta: float, names: tuple[str, ...], values: NDArray) -> RewardBreakdown:
-    """The breakdown of beta + sum(values); names are fixed and unique (no check needed)."""
+    """The breakdown of beta + sum(values) under unique ``names`` (:func:`compose_reward`
+    checks names it is given; the reward functions' own are fixed)."""
     components = dict(zip(names, values.tolist(), strict=True))
     components["bias"] = float(beta)
     return RewardBreakdown(total=float(sum(components.values())), components=components)
