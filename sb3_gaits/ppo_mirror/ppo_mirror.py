@@ -145,6 +145,27 @@ class MirrorRecurrentPPO(RecurrentPPO):
             _init_setup_model=_init_setup_model,
         )
 
+    def learn(
+        self,
+        total_timesteps: int,
+        callback=None,
+        log_interval: int = 1,
+        tb_log_name: str = "MirrorRecurrentPPO",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ):
+        """Stock ``learn``, logging under ``MirrorRecurrentPPO_<n>`` by default, as SB3's
+        algorithms each name their TensorBoard runs (the inherited default would file these
+        runs as ``RecurrentPPO_<n>``)."""
+        return super().learn(
+            total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_mirror_maps_cache"]
 
