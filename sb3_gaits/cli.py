@@ -176,12 +176,17 @@ def _ship(args: argparse.Namespace) -> int:
             episodes=args.episodes,
             steps=args.steps,
             force=args.force,
+            transition_episodes=args.transition_episodes,
         )
     except ValueError as err:
         print(f"sb3-gaits ship: {err}", file=sys.stderr)
         return 2
     print((shipped.evidence / "evaluation.txt").read_text())
+    if (shipped.evidence / "transitions.txt").is_file():
+        print((shipped.evidence / "transitions.txt").read_text())
     print(f"agent: {shipped.agent}\nevidence: {shipped.evidence}")
+    for single in shipped.single_gait:
+        print(f"single-gait agent: {single}")
     return 0
 
 
@@ -423,14 +428,29 @@ def build_parser() -> argparse.ArgumentParser:
         help="evaluate a checkpoint against its gait's bar and add it to trained_agents/",
         description="Evaluate a checkpoint against the gait-fidelity bar (randomization on); "
         "if it meets it (or with --force), write it in rl-zoo's trained-agents layout and its "
-        "evaluation table, Fig. 5, learning curve and a GIF under docs/agents/GAIT/.",
+        "evaluation table, Fig. 5, learning curve and a GIF under docs/agents/GAIT/. A "
+        "multi-gait checkpoint with --gait multi: every gait's bar and the transitions, "
+        "evidence under docs/agents/multi-gait/ (with the paper's Fig. 2 as a GIF and a gait "
+        "diagram), and a single-gait agent for each gait whose bar it meets.",
     )
     ship.add_argument("checkpoint", help="rl_model_<N>_steps.zip with its VecNormalize beside it")
-    ship.add_argument("--gait", required=True, help="the gait it was trained on (walk, hop)")
+    ship.add_argument(
+        "--gait",
+        required=True,
+        help="the gait a single-gait checkpoint was trained on (walk, hop, ...); for a "
+        "multi-gait checkpoint multi (every gait and the transitions) or one gait of its "
+        "family (walk, run, hop, gallop), written as that gait's agent",
+    )
     ship.add_argument("--curve", help="learning_curve.csv (default: beside the checkpoint)")
     ship.add_argument("--episodes", type=int, default=5, help="evaluation episodes per speed")
     ship.add_argument("--steps", type=int, default=400, help="evaluation episode length")
     ship.add_argument("--force", action="store_true", help="ship even if the bar is not met")
+    ship.add_argument(
+        "--transition-episodes",
+        type=int,
+        default=20,
+        help="transition episodes of --gait multi (default: 20, the bar's)",
+    )
     ship.add_argument("--dest", help="trained-agents folder (default: trained_agents/)")
     ship.add_argument("--docs", help="evidence folder (default: docs/agents/)")
     ship.set_defaults(handler=_ship)

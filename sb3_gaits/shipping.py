@@ -14,44 +14,127 @@
    table with the bar's verdicts (``evaluation.txt``, ``evaluation.json``), the paper's Fig. 5
    for the agent (``fig5.png``), the learning curve from a snapshot's ``learning_curve.csv``
    (``learning_curve.png``) and a short headless-rendered GIF (``NAME.gif``).
+
+A multi-gait checkpoint (trained on ``CassieMultiGait-v0``) ships two ways:
+
+- ``--gait multi``: every gait of ``MULTI_GAIT_NAMES`` against its bar and the transition bar
+  (:mod:`sb3_gaits.transitions`); the agent goes to ``CassieMultiGait-v0_1`` only if all are
+  met, with ``docs/agents/multi-gait/`` holding each gait's table and Fig. 5, the transition
+  table, the learning curve, the paper's Fig. 2 as a GIF (:data:`FIG2_SEQUENCE`) and the gait
+  diagram of that episode. Each gait whose bar it meets is also written as that gait's
+  single-gait agent (below).
+- ``--gait run`` (a gait of its family): that gait's bar, measured in the multi-gait env with
+  the gait fixed, and the agent written as ``CassieRun-v0_1``, whose files say
+  ``CassieRun-v0`` and the single-gait env's keyword arguments. Both envs give the policy the
+  same observation for walk, run, hop and gallop; the multi-gait standing gait has two phases
+  per foot and ``CassieStand-v0``'s one, so standing stays with the multi-gait agent.
 """
 
 from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import dataclass
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from sb3_gaits.bar import all_passed, get_bar, verdict_table
-from sb3_gaits.plotting import save_learning_curve
+from sb3_gaits.envs.multi_gait import MULTI_GAIT_NAMES
+from sb3_gaits.plotting import save_figure, save_learning_curve
 from sb3_gaits.run_folder import (
     TRAINED_AGENTS,
     checkpoint_stats_path,
     copy_meta_files,
     find_vecnormalize,
+    read_zoo_yaml,
     trained_agent_folder,
+    training_env_id,
 )
-from sb3_gaits.zoo import REPO_ROOT, gait_env_id, load_model
+from sb3_gaits.transitions import (
+    GaitSegment,
+    Timeline,
+    gait_diagram_figure,
+    make_sequence_env,
+    run_gait_sequence,
+    run_transitions,
+)
+from sb3_gaits.zoo import MULTI_GAIT, REPO_ROOT, gait_env_id, load_model
 
 DOCS_AGENTS = REPO_ROOT / "docs" / "agents"
+MULTI_ENV_ID = "CassieMultiGait-v0"
+#: The paper's Fig. 2 (hop, gallop, walk), then run and stand: (gait, vx m/s, seconds) of the
+#: shipped multi-gait agent's GIF and gait diagram, each command inside its gait's bar.
+FIG2_SEQUENCE = (
+    ("hop", 0.5, 3.0),
+    ("gallop", 1.0, 3.0),
+    ("walk", 1.0, 3.0),
+    ("run", 2.0, 3.0),
+    ("stand", 0.0, 3.0),
+)
+#: The multi-gait env's keyword arguments that the single-gait env does not take.
+MULTI_GAIT_ONLY_ENV_KWARGS = ("gait", "multi_gait_kwargs", "measure_foot_position")
 
 
 @dataclass
 class Shipped:
-    """Where :func:`ship` put things, and whether the bar was met."""
+    """Where :func:`ship` put things, and whether the bar was met (for ``--gait multi``:
+    every gait's and the transitions'); ``single_gait`` lists the single-gait agents written
+    from a multi-gait one."""
 
     agent: Path
     evidence: Path
     bar_met: bool
+    single_gait: list[Path] = field(default_factory=list)
 
 
-def export_agent(checkpoint: Path, env_id: str, dest_root: Path) -> Path:
+@dataclass
+class BarEvaluation:
+    """One gait's evaluation and the verdicts of its bar."""
+
+    gait: str
+    result: object  # sb3_gaits.evaluation.EvaluationResult
+    verdicts: list[tuple[str, bool, str]]
+
+    @property
+    def met(self) -> bool:
+        return all_passed(self.verdicts)
+
+    def report(self) -> str:
+        return f"{self.result.table()}\n\n{verdict_table(self.verdicts)}\n"
+
+
+def evaluate_bar(
+    checkpoint: Path, gait: str, env_id: str, episodes: int, steps: int, seed: int
+) -> BarEvaluation:
+    """``checkpoint`` under ``gait``'s bar in ``env_id`` (the gait fixed to ``gait`` when the
+    env is the multi-gait one)."""
+    from sb3_gaits.evaluation import evaluate_agent
+
+    bar = get_bar(gait)
+    result = evaluate_agent(
+        checkpoint,
+        env_id=env_id,
+        gait=gait if env_id == MULTI_ENV_ID else None,
+        speeds=bar.speeds,
+        episodes=episodes,
+        steps=steps,
+        seed=seed,
+    )
+    return BarEvaluation(gait, result, bar.check(result.rows))
+
+
+def export_agent(
+    checkpoint: Path, env_id: str, dest_root: Path, trained_env_id: str | None = None
+) -> Path:
     """Write ``checkpoint`` (with its VecNormalize statistics and the ``config.yml`` /
     ``args.yml`` that describe it, :func:`sb3_gaits.run_folder.meta_folder`) as experiment 1
-    of ``env_id`` under ``dest_root``; an older export of the same env is replaced."""
+    of ``env_id`` under ``dest_root``; an older export of the same env is replaced.
+
+    ``trained_env_id`` (default ``env_id``) is the env it was trained on: a multi-gait
+    checkpoint exported as a single-gait agent gets files that describe the single-gait env
+    (:func:`_describe_as_single_gait`)."""
+    trained_env_id = trained_env_id or env_id
     stats = checkpoint_stats_path(checkpoint)
     if not stats.is_file():
         raise ValueError(f"{checkpoint} has no VecNormalize statistics beside it ({stats.name})")
@@ -69,10 +152,12 @@ def export_agent(checkpoint: Path, env_id: str, dest_root: Path) -> Path:
     (run / env_id).mkdir(parents=True)
     model.save(run / f"{env_id}.zip")
     shutil.copy2(stats, run / env_id / "vecnormalize.pkl")
-    copy_meta_files(checkpoint, run / env_id, env_id)
+    copy_meta_files(checkpoint, run / env_id, trained_env_id)
     agent = run / f"{env_id}.zip"
     if (run / env_id / "args.yml").is_file():
         _write_replay_env_kwargs(agent, env_id)
+        if trained_env_id != env_id:
+            _describe_as_single_gait(agent, env_id)
     return agent
 
 
@@ -91,46 +176,64 @@ def _write_replay_env_kwargs(agent: Path, env_id: str) -> None:
     path.write_text(yaml.dump(args))
 
 
+def _describe_as_single_gait(agent: Path, env_id: str) -> None:
+    """Rewrite a multi-gait agent's ``args.yml`` and ``config.yml`` (already carrying its
+    replay kwargs) for the single-gait ``env_id``: that env id, and env kwargs without the
+    multi-gait ones. ``config.yml`` keeps the training hyperparameters and records the
+    schedule's stage in force as plain ``env_kwargs``: the schedule itself set multi-gait
+    kwargs, and stays with the multi-gait run's files."""
+    import yaml
+
+    folder = agent.parent / env_id
+    args = yaml.load((folder / "args.yml").read_text(), Loader=yaml.UnsafeLoader)
+    kwargs = {k: v for k, v in args["env_kwargs"].items() if k not in MULTI_GAIT_ONLY_ENV_KWARGS}
+    args["env"], args["env_kwargs"] = env_id, kwargs
+    (folder / "args.yml").write_text(yaml.dump(args))
+    if (folder / "config.yml").is_file():
+        config = read_zoo_yaml(folder / "config.yml")
+        config.pop("schedule", None)
+        config["env_kwargs"] = kwargs
+        config["trained_on"] = MULTI_ENV_ID
+        # As rl-zoo writes it (an OrderedDict), which its enjoy reads back.
+        (folder / "config.yml").write_text(yaml.dump(OrderedDict(config)))
+
+
 def save_gif(
     agent: Path,
     env_id: str,
     path: Path,
-    vx: float,
-    seconds: float = 5.0,
+    sequence: Sequence[GaitSegment],
     size: tuple[int, int] = (320, 240),
     seed: int = 0,
-) -> Path:
-    """A headless-rendered GIF of the agent at command (vx, 0), every other policy step
-    (20 frames per second at the default 40 Hz), in the env it was trained in (its physics
-    rate, ...), started at rest as in the bar's evaluation."""
+) -> Timeline:
+    """A headless-rendered GIF of the agent commanded through ``sequence`` (one segment for a
+    single-gait agent), every other policy step (20 frames per second at 40 Hz), in the env
+    it was trained in (its physics rate, ...), from rest as in the bar's evaluation; returns
+    the episode's :class:`~sb3_gaits.transitions.Timeline` (its gait diagram)."""
     from PIL import Image
-
-    from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
 
     model = load_model(agent, "agent")
     width, height = size
-    kwargs = dict(
-        replay_env_kwargs(agent, env_id),
-        command=(vx, 0.0),
+    env = make_sequence_env(
+        agent,
+        env_id,
+        sequence,
+        find_vecnormalize(agent, env_id),
         render_mode="rgb_array",
         width=width,
         height=height,
     )
-    env = make_eval_env(env_id, kwargs, find_vecnormalize(agent, env_id))
-    env.seed(seed)
-    obs, state, start = env.reset(), None, np.ones(1, dtype=bool)
     frames = []
-    for step in range(int(seconds * 40)):
-        action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
-        obs, _, start, _ = env.step(action)
+
+    def grab(step: int) -> None:
         if step % 2 == 0:
             frames.append(Image.fromarray(env.get_images()[0]).quantize(colors=64))
-        if start[0]:
-            break
+
+    timeline = run_gait_sequence(model, env, sequence, seed, on_step=grab)
     env.close()
     path.parent.mkdir(parents=True, exist_ok=True)
     frames[0].save(path, save_all=True, append_images=frames[1:], duration=50, loop=0)
-    return path
+    return timeline
 
 
 def ship(
@@ -143,46 +246,168 @@ def ship(
     steps: int = 400,
     force: bool = False,
     seed: int = 0,
+    transition_episodes: int = 20,
 ) -> Shipped:
     """Evaluate, then export ``checkpoint`` and its evidence (see the module docstring).
 
     :param checkpoint: ``rl_model_<N>_steps.zip`` with its VecNormalize statistics beside it.
-    :param gait: the gait preset it was trained on (its bar and its env id).
+    :param gait: the gait to ship: the preset a single-gait checkpoint was trained on, or for
+        a multi-gait checkpoint ``multi`` or a gait of its family (walk, run, hop, gallop).
     :param curve_csv: a snapshot's ``learning_curve.csv`` (default: the one beside the
         checkpoint, if any).
     :param dest_root: the trained-agents folder.
-    :param docs_root: where the evidence goes, one folder per gait.
+    :param docs_root: where the evidence goes, one folder per gait (``multi-gait``).
     :param episodes: evaluation episodes per commanded speed.
     :param steps: evaluation episode length in policy steps.
-    :param force: ship even when the bar is not met (the verdicts say so).
-    :param seed: seed of the first evaluation episode.
-    :raises ValueError: when the bar is not met and ``force`` is off; nothing is written then.
+    :param force: ship even when the bar is not met (the verdicts say so); from a multi-gait
+        agent, single-gait agents are written only for the gaits whose bars it meets.
+    :param seed: seed of the first evaluation episode (and of the transition episodes).
+    :param transition_episodes: transition episodes of ``--gait multi`` (the bar: 20 of 20 s).
+    :raises ValueError: when a bar is not met and ``force`` is off; nothing is written then.
     """
-    from sb3_gaits.evaluation import evaluate_agent, result_json, save_force_figure
-
     checkpoint = Path(checkpoint)
-    bar, env_id = get_bar(gait), gait_env_id(gait)
-    result = evaluate_agent(
-        checkpoint, env_id=env_id, speeds=bar.speeds, episodes=episodes, steps=steps, seed=seed
-    )
-    verdicts = bar.check(result.rows)
-    met = all_passed(verdicts)
-    report = f"{result.table()}\n\n{verdict_table(verdicts)}\n"
-    if not met and not force:
-        raise ValueError(f"{checkpoint} does not meet the {gait} bar:\n{report}")
-    agent = export_agent(checkpoint, env_id, Path(dest_root))
+    trained_on = _trained_env_id(checkpoint, gait)
+    if gait == MULTI_GAIT:
+        return _ship_multi_gait(
+            checkpoint,
+            curve_csv,
+            Path(dest_root),
+            Path(docs_root),
+            episodes,
+            steps,
+            force,
+            seed,
+            transition_episodes,
+        )
+    evaluation = evaluate_bar(checkpoint, gait, trained_on, episodes, steps, seed)
+    if not evaluation.met and not force:
+        raise ValueError(f"{checkpoint} does not meet the {gait} bar:\n{evaluation.report()}")
+    agent = export_agent(checkpoint, gait_env_id(gait), Path(dest_root), trained_on)
     docs = Path(docs_root) / gait
+    _write_evidence(evaluation, checkpoint, agent, docs, episodes, steps, curve_csv)
+    return Shipped(agent, docs, evaluation.met)
+
+
+def _trained_env_id(checkpoint: Path, gait: str) -> str:
+    """The env ``checkpoint`` was trained on, checked against the ``gait`` to ship: a
+    single-gait checkpoint ships its own gait; a multi-gait one ``multi`` or a gait of its
+    family that a single-gait env can serve."""
+    own = gait_env_id(gait)  # an unknown gait fails here, naming the valid ones
+    try:
+        trained_on = training_env_id(checkpoint)
+    except ValueError:
+        trained_on = own  # a bare checkpoint: taken to be of the gait it is shipped as
+    if trained_on == MULTI_ENV_ID:
+        servable = [g for g in MULTI_GAIT_NAMES if g != "stand"]
+        if gait != MULTI_GAIT and gait not in servable:
+            raise ValueError(
+                f"a multi-gait checkpoint ships as {MULTI_GAIT} or as one of "
+                f"{', '.join(servable)}, not {gait!r} (its standing gait has two phases per "
+                "foot, CassieStand-v0's one: the multi-gait agent serves standing)"
+            )
+    elif trained_on != own:
+        raise ValueError(f"{checkpoint.name} was trained on {trained_on}, not {own}")
+    return trained_on
+
+
+def _write_evidence(
+    evaluation: BarEvaluation,
+    checkpoint: Path,
+    agent: Path,
+    docs: Path,
+    episodes: int,
+    steps: int,
+    curve_csv: str | Path | None,
+) -> None:
+    """A single-gait agent's evidence in ``docs`` (see the module docstring)."""
+    from sb3_gaits.evaluation import save_force_figure
+
     docs.mkdir(parents=True, exist_ok=True)
-    (docs / "evaluation.txt").write_text(
+    _write_evaluation(docs, checkpoint, {evaluation.gait: evaluation}, episodes, steps)
+    save_force_figure(evaluation.result, docs / "fig5.png")
+    _save_curve(checkpoint, curve_csv, docs)
+    speeds = get_bar(evaluation.gait).speeds
+    vx = float(speeds[len(speeds) // 2])
+    gif = docs / f"{evaluation.gait}.gif"
+    save_gif(agent, agent.stem, gif, [GaitSegment(evaluation.gait, vx, 5.0)])
+
+
+def _write_evaluation(
+    docs: Path, checkpoint: Path, evaluations: dict[str, BarEvaluation], episodes: int, steps: int
+) -> None:
+    """``evaluation.txt`` (each gait's table and verdicts) and ``evaluation.json``."""
+    from sb3_gaits.evaluation import result_json
+
+    header = (
         f"{checkpoint.name}, {episodes} episodes of {steps} steps per speed, "
-        f"dynamics randomization on\n\n{report}"
+        "dynamics randomization on\n\n"
     )
-    (docs / "evaluation.json").write_text(
-        json.dumps({"rows": json.loads(result_json(result)), "bar_met": met}, indent=2)
-    )
-    save_force_figure(result, docs / "fig5.png")
+    if len(evaluations) == 1:
+        (evaluation,) = evaluations.values()
+        text = header + evaluation.report()
+        data = {"rows": json.loads(result_json(evaluation.result)), "bar_met": evaluation.met}
+    else:
+        text = header + "\n".join(f"## {g}\n\n{e.report()}" for g, e in evaluations.items())
+        data = {
+            g: {"rows": json.loads(result_json(e.result)), "bar_met": e.met}
+            for g, e in evaluations.items()
+        }
+    (docs / "evaluation.txt").write_text(text)
+    (docs / "evaluation.json").write_text(json.dumps(data, indent=2))
+
+
+def _save_curve(checkpoint: Path, curve_csv: str | Path | None, docs: Path) -> None:
     curve = Path(curve_csv) if curve_csv else checkpoint.parent / "learning_curve.csv"
     if curve.is_file():
         save_learning_curve(curve, docs / "learning_curve.png")
-    save_gif(agent, env_id, docs / f"{gait}.gif", vx=float(bar.speeds[len(bar.speeds) // 2]))
-    return Shipped(agent, docs, met)
+
+
+def _ship_multi_gait(
+    checkpoint: Path,
+    curve_csv: str | Path | None,
+    dest_root: Path,
+    docs_root: Path,
+    episodes: int,
+    steps: int,
+    force: bool,
+    seed: int,
+    transition_episodes: int,
+) -> Shipped:
+    """``ship --gait multi`` (see the module docstring)."""
+    from sb3_gaits.evaluation import save_force_figure
+
+    evaluations = {
+        g: evaluate_bar(checkpoint, g, MULTI_ENV_ID, episodes, steps, seed)
+        for g in MULTI_GAIT_NAMES
+    }
+    transitions = run_transitions(checkpoint, episodes=transition_episodes, seed=seed)
+    met = all(e.met for e in evaluations.values()) and transitions.met()
+    if not met and not force:
+        report = "\n".join(f"## {g}\n\n{e.report()}" for g, e in evaluations.items())
+        raise ValueError(
+            f"{checkpoint} does not meet the multi-gait bars:\n{report}\n{transitions.text()}"
+        )
+    agent = export_agent(checkpoint, MULTI_ENV_ID, dest_root)
+    docs = docs_root / "multi-gait"
+    docs.mkdir(parents=True, exist_ok=True)
+    _write_evaluation(docs, checkpoint, evaluations, episodes, steps)
+    (docs / "transitions.txt").write_text(
+        f"{checkpoint.name}, {transition_episodes} episodes of 20 s, dynamics randomization "
+        f"on\n\n{transitions.text()}\n"
+    )
+    (docs / "transitions.json").write_text(transitions.to_json())
+    for g, evaluation in evaluations.items():
+        save_force_figure(evaluation.result, docs / f"fig5_{g}.png")
+    _save_curve(checkpoint, curve_csv, docs)
+    sequence = [GaitSegment(*segment) for segment in FIG2_SEQUENCE]
+    timeline = save_gif(agent, MULTI_ENV_ID, docs / "multi-gait.gif", sequence, seed=seed)
+    names = " -> ".join(segment.gait for segment in sequence)
+    save_figure(gait_diagram_figure(timeline, names), docs / "gait_diagram.png")
+    single_gait = []
+    for g, evaluation in evaluations.items():
+        if evaluation.met and g != "stand":
+            single = export_agent(checkpoint, gait_env_id(g), dest_root, MULTI_ENV_ID)
+            evidence = docs_root / g
+            _write_evidence(evaluation, checkpoint, single, evidence, episodes, steps, curve_csv)
+            single_gait.append(single)
+    return Shipped(agent, docs, met, single_gait)

@@ -65,21 +65,51 @@ class Stretch:
         return float(self.times[reached[0]] - self.start) if reached.size else float("nan")
 
 
+@dataclass(frozen=True)
+class GaitSegment:
+    """A stretch of a commanded gait sequence: ``gait`` at forward command ``vx`` (m/s) for
+    ``seconds``."""
+
+    gait: str
+    vx: float
+    seconds: float
+
+
 @dataclass
 class Timeline:
     """Every step of one episode: time (s, at the step's end), the gait in force, each foot's
-    measured contact and commanded stance; what :func:`gait_diagram_figure` draws."""
+    measured contact and commanded stance, and whether it ended in a fall; what
+    :func:`gait_diagram_figure` draws and :meth:`stretches` cuts into transitions."""
 
     times: list[float] = field(default_factory=list)
     gaits: list[str] = field(default_factory=list)
     contact: list[tuple[bool, bool]] = field(default_factory=list)
     expected_stance: list[tuple[bool, bool]] = field(default_factory=list)
+    fell: bool = False
 
     def add(self, t: float, gait: str, info: dict) -> None:
         self.times.append(t)
         self.gaits.append(gait)
         self.contact.append(tuple(np.asarray(info["foot_contact"], dtype=bool).tolist()))
         self.expected_stance.append(tuple(np.asarray(info["expected_stance"], dtype=bool).tolist()))
+
+    def stretches(self) -> list[Stretch]:
+        """One :class:`Stretch` per gait change (the first gait's own stretch is not a
+        transition), each starting at the end of the last step of the gait before; a fall
+        belongs to the stretch it ended."""
+        agreement = np.mean(
+            np.asarray(self.contact, bool) == np.asarray(self.expected_stance, bool), axis=1
+        )
+        out: list[Stretch] = []
+        for i in range(1, len(self.gaits)):
+            if self.gaits[i] != self.gaits[i - 1]:
+                out.append(Stretch(self.gaits[i - 1], self.gaits[i], self.times[i - 1]))
+            if out:
+                out[-1].times.append(self.times[i])
+                out[-1].agreement.append(float(agreement[i]))
+        if out and self.fell:
+            out[-1].fell = True
+        return out
 
 
 @dataclass
@@ -186,7 +216,6 @@ def run_transitions(
     :param env_kwargs: env keywords replacing the agent's own (``{"physics_dt": "1kHz"}``).
     :param progress: called with each finished episode's index and stretches, if given.
     """
-    from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
     from sb3_gaits.run_folder import find_vecnormalize, resolve_agent
     from sb3_gaits.zoo import load_model
 
@@ -204,22 +233,12 @@ def run_transitions(
     timelines: list[Timeline] = []
     policy_rate = 40.0
     for episode in range(episodes):
-        first = str(rng.choice(MULTI_GAIT_NAMES))
-        kwargs = {
-            **replay_env_kwargs(agent, env_id),
-            **(env_kwargs or {}),
-            "gait": first,
-            "command": (_draw_command(rng, first), 0.0),
-            "dynamics_randomization": True,
-            "max_episode_steps": 10**6,
-        }
-        env = make_eval_env(env_id, kwargs, stats)
+        sequence = draw_sequence(rng, seconds, switch_every)
+        env = make_sequence_env(agent, env_id, sequence, stats, env_kwargs)
         policy_rate = float(env.get_attr("metadata")[0]["render_fps"])
-        timeline = Timeline()
-        found = _run_episode(
-            model, env, rng, first, seconds, switch_every, seed + episode, timeline
-        )
+        timeline = run_gait_sequence(model, env, sequence, seed + episode)
         env.close()
+        found = timeline.stretches()
         stretches += found
         timelines.append(timeline)
         if progress is not None:
@@ -230,44 +249,80 @@ def run_transitions(
     return TransitionResult(stretches, settle_after, threshold, cycle_steps, timelines)
 
 
-def _draw_command(rng: np.random.Generator, gait: str) -> float:
-    return float(rng.uniform(*COMMAND_RANGES[gait]))
+def draw_sequence(
+    rng: np.random.Generator, seconds: float, switch_every: tuple[float, float]
+) -> list[GaitSegment]:
+    """A random gait sequence of ``seconds``: a first gait, then another gait every
+    U(``switch_every``) seconds, never the same twice in a row, each with a forward command
+    drawn from :data:`COMMAND_RANGES`."""
+    gait = str(rng.choice(MULTI_GAIT_NAMES))
+    sequence: list[GaitSegment] = []
+    elapsed = 0.0
+    while elapsed < seconds:
+        vx = float(rng.uniform(*COMMAND_RANGES[gait]))
+        length = min(float(rng.uniform(*switch_every)), seconds - elapsed)
+        sequence.append(GaitSegment(gait, vx, length))
+        elapsed += length
+        gait = str(rng.choice([g for g in MULTI_GAIT_NAMES if g != gait]))
+    return sequence
 
 
-def _run_episode(
-    model, env, rng, first, seconds, switch_every, seed, timeline: Timeline
-) -> list[Stretch]:
-    """One episode of switches; its stretches (the first gait's own stretch is not a
-    transition and is left out), every step also added to ``timeline``."""
+def make_sequence_env(
+    agent: Path,
+    env_id: str,
+    sequence: Sequence[GaitSegment],
+    stats: Path | None,
+    env_kwargs: dict | None = None,
+    **render_kwargs,
+):
+    """The multi-gait env (from rest, randomization on, no time limit within the sequence)
+    in ``agent``'s replay settings, starting in the sequence's first gait and command."""
+    from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
+
+    first = sequence[0]
+    kwargs = {
+        **replay_env_kwargs(agent, env_id),
+        **(env_kwargs or {}),
+        "gait": first.gait,
+        "command": (first.vx, 0.0),
+        "dynamics_randomization": True,
+        "max_episode_steps": 10**6,
+        **render_kwargs,
+    }
+    return make_eval_env(env_id, kwargs, stats)
+
+
+def run_gait_sequence(
+    model, env, sequence: Sequence[GaitSegment], seed: int, on_step=None
+) -> Timeline:
+    """One episode of ``model`` (deterministic) commanded through ``sequence`` in ``env``
+    (a one-env VecEnv of the multi-gait env, built in the first segment's gait and command):
+    each later segment's gait and command are set once the previous segments' time has
+    passed; it ends with the sequence or a fall. ``on_step(step)`` runs after every step."""
     env.seed(seed)
     obs = env.reset()
     state, start = None, np.ones(1, dtype=bool)
-    gait, t = first, 0.0
-    next_switch = float(rng.uniform(*switch_every))
-    stretches: list[Stretch] = []
-    while t < seconds:
-        if t >= next_switch:
-            target = str(rng.choice([g for g in MULTI_GAIT_NAMES if g != gait]))
-            env.env_method("set_gait", target)
-            env.env_method("set_command", (_draw_command(rng, target), 0.0))
-            stretches.append(Stretch(gait, target, t))
-            gait, next_switch = target, t + float(rng.uniform(*switch_every))
+    timeline = Timeline()
+    switches = np.cumsum([segment.seconds for segment in sequence])
+    current, t, step = 0, 0.0, 0
+    while t < switches[-1]:
+        if t >= switches[current]:
+            current += 1
+            env.env_method("set_gait", sequence[current].gait)
+            env.env_method("set_command", (sequence[current].vx, 0.0))
         action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
         obs, _, done, infos = env.step(action)
         start = done
         info = infos[0]
         t += info["step_record"].dt
-        timeline.add(t, gait, info)
-        if stretches:
-            stretches[-1].times.append(t)
-            stretches[-1].agreement.append(
-                float(np.mean(info["foot_contact"] == info["expected_stance"]))
-            )
+        timeline.add(t, sequence[current].gait, info)
+        if on_step is not None:
+            on_step(step)
+        step += 1
         if done[0]:
-            if stretches and (info.get("fell") or info.get("physics_error")):
-                stretches[-1].fell = True
+            timeline.fell = bool(info.get("fell") or info.get("physics_error"))
             break
-    return stretches
+    return timeline
 
 
 def gait_diagram_figure(timeline: Timeline, title: str = ""):

@@ -492,6 +492,87 @@ def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(traine
     assert out.returncode == 0, out.stderr[-2000:]
 
 
+@pytest.fixture(scope="module")
+def trained_multi(tmp_path_factory):
+    """A seconds-long multi-gait run whose files say it trained under the 7.0M stage's
+    multi-gait draws (kwargs that the single-gait envs do not take)."""
+    folder = tmp_path_factory.mktemp("multi_logs")
+    cli_main(
+        tiny_train_args("CassieMultiGait-v0", 256, str(folder), "--seed", "1", "--save-freq", "128")
+    )
+    run = folder / "ppo_lstm" / "CassieMultiGait-v0_1"
+    args_path = run / "CassieMultiGait-v0" / "args.yml"
+    args = yaml.load(args_path.read_text(), Loader=yaml.UnsafeLoader)
+    args["env_kwargs"] = {"multi_gait_kwargs": {"offset_probs": [0.45, 0.35, 0.2]}}
+    args_path.write_text(yaml.dump(args))
+    return run / "rl_model_256_steps.zip"
+
+
+SHIP_QUICKLY = ["--episodes", "1", "--steps", "30", "--transition-episodes", "1"]
+
+
+def test_ship_multi_writes_every_gaits_evidence_and_only_the_bars_met(trained_multi, tmp_path):
+    from sb3_gaits.envs.multi_gait import MULTI_GAIT_NAMES
+
+    dest, docs = tmp_path / "agents", tmp_path / "docs"
+    common = [str(trained_multi), "--gait", "multi", "--dest", str(dest), "--docs", str(docs)]
+    assert cli_main(["ship", *common, *SHIP_QUICKLY]) == 2
+    assert not dest.exists() and not docs.exists()  # nothing written below the bars
+    assert cli_main(["ship", *common, *SHIP_QUICKLY, "--force"]) == 0
+    agent = dest / "ppo_lstm" / "CassieMultiGait-v0_1" / "CassieMultiGait-v0.zip"
+    assert agent.is_file()
+    evidence = docs / "multi-gait"
+    evaluation = json.loads((evidence / "evaluation.json").read_text())
+    assert sorted(evaluation) == sorted(MULTI_GAIT_NAMES)
+    assert {g: e["bar_met"] for g, e in evaluation.items()} == dict.fromkeys(
+        MULTI_GAIT_NAMES, False
+    )
+    assert "## gallop" in (evidence / "evaluation.txt").read_text()
+    transitions = json.loads((evidence / "transitions.json").read_text())
+    assert transitions["bar_met"] is False
+    names = [f"fig5_{g}.png" for g in MULTI_GAIT_NAMES] + ["multi-gait.gif", "gait_diagram.png"]
+    for name in names:
+        assert (evidence / name).stat().st_size > 1000, name
+    # No single-gait agent for a gait whose bar was missed, forced or not.
+    assert sorted(p.name for p in (dest / "ppo_lstm").iterdir()) == ["CassieMultiGait-v0_1"]
+
+
+def test_a_multi_gait_checkpoint_ships_one_gait_as_its_single_gait_agent(
+    trained_multi, tmp_path, capsys
+):
+    from sb3_gaits.evaluation import evaluate_agent, training_env_kwargs
+
+    dest, docs = tmp_path / "agents", tmp_path / "docs"
+    common = ["--dest", str(dest), "--docs", str(docs), *SHIP_QUICKLY]
+    assert cli_main(["ship", str(trained_multi), "--gait", "stand", *common]) == 2
+    assert "the multi-gait agent serves standing" in capsys.readouterr().err
+    assert cli_main(["ship", str(trained_multi), "--gait", "run", "--force", *common]) == 0
+    agent = dest / "ppo_lstm" / "CassieRun-v0_1" / "CassieRun-v0.zip"
+    meta = agent.parent / "CassieRun-v0"
+    shipped_args = yaml.load((meta / "args.yml").read_text(), Loader=yaml.UnsafeLoader)
+    config = dict(yaml.load((meta / "config.yml").read_text(), Loader=yaml.UnsafeLoader))
+    assert shipped_args["env"] == "CassieRun-v0"
+    assert "multi_gait_kwargs" not in shipped_args["env_kwargs"]
+    assert "schedule" not in config and config["trained_on"] == "CassieMultiGait-v0"
+    assert training_env_kwargs(agent, "CassieRun-v0") == shipped_args["env_kwargs"]
+    # The run agent in CassieRun-v0 does step for step what the checkpoint does in the
+    # multi-gait env with the gait fixed to run.
+    speeds = dict(speeds=(1.5,), episodes=1, steps=40)
+    shipped = evaluate_agent(agent, **speeds).rows
+    multi = evaluate_agent(trained_multi, env_id="CassieMultiGait-v0", gait="run", **speeds).rows
+    np.testing.assert_equal(shipped[0], {**multi[0], "gait": shipped[0]["gait"]})  # NaN == NaN
+    assert (docs / "run" / "run.gif").stat().st_size > 1000
+    out = subprocess.run(
+        [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo_lstm", "--env", "CassieRun-v0"]
+        + ["--gym-packages", "sb3_gaits", "-f", str(dest), "-n", "20", "--no-render"],
+        env={**os.environ, "MUJOCO_GL": "egl"},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+
+
 def th_equal(a, b) -> bool:
     import torch as th
 

@@ -59,3 +59,35 @@ def test_the_gait_diagram_labels_each_gait_and_marks_each_switch():
     assert [label.get_text() for label in axis.get_yticklabels()] == ["left foot", "right foot"]
     with pytest.raises(ValueError, match="no steps"):
         gait_diagram_figure(Timeline())
+
+
+def test_a_timeline_cuts_into_one_stretch_per_switch():
+    timeline = Timeline()
+    for k, gait in enumerate(["walk"] * 3 + ["hop"] * 2 + ["run"] * 2):
+        contact = (True, k % 2 == 0)
+        timeline.add(
+            0.025 * (k + 1), gait, {"foot_contact": contact, "expected_stance": (True,) * 2}
+        )
+    timeline.fell = True
+    first, second = timeline.stretches()
+    assert (first.source, first.target, second.source, second.target) == (
+        "walk",
+        "hop",
+        "hop",
+        "run",
+    )
+    assert first.start == pytest.approx(0.075) and second.start == pytest.approx(0.125)
+    assert first.agreement == [0.5, 1.0] and second.agreement == [0.5, 1.0]
+    assert not first.fell and second.fell  # the fall ended the last stretch
+
+
+def test_drawn_sequences_fill_the_episode_without_repeating_a_gait():
+    import numpy as np
+
+    from sb3_gaits.transitions import COMMAND_RANGES, draw_sequence
+
+    sequence = draw_sequence(np.random.default_rng(0), 20.0, (3.0, 4.0))
+    assert sum(s.seconds for s in sequence) == pytest.approx(20.0)
+    assert all(3.0 <= s.seconds <= 4.0 for s in sequence[:-1])
+    assert all(a.gait != b.gait for a, b in zip(sequence[:-1], sequence[1:], strict=True))
+    assert all(COMMAND_RANGES[s.gait][0] <= s.vx <= COMMAND_RANGES[s.gait][1] for s in sequence)
