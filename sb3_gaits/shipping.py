@@ -266,7 +266,7 @@ def ship(
     :raises ValueError: when a bar is not met and ``force`` is off; nothing is written then.
     """
     checkpoint = Path(checkpoint)
-    trained_on = _trained_env_id(checkpoint, gait)
+    evaluated_in = _evaluation_env_id(checkpoint, gait)
     if gait == MULTI_GAIT:
         return _ship_multi_gait(
             checkpoint,
@@ -279,19 +279,20 @@ def ship(
             seed,
             transition_episodes,
         )
-    evaluation = evaluate_bar(checkpoint, gait, trained_on, episodes, steps, seed)
+    evaluation = evaluate_bar(checkpoint, gait, evaluated_in, episodes, steps, seed)
     if not evaluation.met and not force:
         raise ValueError(f"{checkpoint} does not meet the {gait} bar:\n{evaluation.report()}")
-    agent = export_agent(checkpoint, gait_env_id(gait), Path(dest_root), trained_on)
+    agent = export_agent(checkpoint, gait_env_id(gait), Path(dest_root), evaluated_in)
     docs = Path(docs_root) / gait
     _write_evidence(evaluation, checkpoint, agent, docs, episodes, steps, curve_csv)
     return Shipped(agent, docs, evaluation.met)
 
 
-def _trained_env_id(checkpoint: Path, gait: str) -> str:
-    """The env ``checkpoint`` was trained on, checked against the ``gait`` to ship: a
-    single-gait checkpoint ships its own gait; a multi-gait one ``multi`` or a gait of its
-    family that a single-gait env can serve."""
+def _evaluation_env_id(checkpoint: Path, gait: str) -> str:
+    """The env to evaluate ``checkpoint`` in, checked against the ``gait`` to ship: a
+    single-gait checkpoint ships its own gait, in that gait's env; a multi-gait one ships
+    ``multi`` or a gait of its family that a single-gait env can serve, in the multi-gait
+    env."""
     own = gait_env_id(gait)  # an unknown gait fails here, naming the valid ones
     try:
         trained_on = training_env_id(checkpoint)
@@ -305,9 +306,13 @@ def _trained_env_id(checkpoint: Path, gait: str) -> str:
                 f"{', '.join(servable)}, not {gait!r} (its standing gait has two phases per "
                 "foot, CassieStand-v0's one: the multi-gait agent serves standing)"
             )
-    elif trained_on != own:
-        raise ValueError(f"{checkpoint.name} was trained on {trained_on}, not {own}")
-    return trained_on
+        return trained_on
+    if trained_on not in (own, "CassieGait-v0"):  # CassieGait-v0 takes any gait= kwarg
+        raise ValueError(
+            f"{checkpoint.name} was trained on {trained_on}: ship it as that env's gait, "
+            f"not {gait!r} ({own})"
+        )
+    return own
 
 
 def _write_evidence(

@@ -424,7 +424,9 @@ def test_snapshot_without_checkpoint(tmp_path, capsys):
     assert "no rl_model" in capsys.readouterr().err
 
 
-def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(trained, tmp_path):
+def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(
+    trained, tmp_path, capsys
+):
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
     from sb3_gaits.schedule import Schedule
 
@@ -439,6 +441,8 @@ def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(traine
     checkpoint = run / "rl_model_256_steps.zip"
     dest, docs = tmp_path / "agents", tmp_path / "docs"
     common = ["--dest", str(dest), "--docs", str(docs), "--episodes", "1", "--steps", "30"]
+    assert cli_main(["ship", str(checkpoint), "--gait", "hop", *common]) == 2
+    assert "trained on CassieWalk-v0: ship it as that env's gait" in capsys.readouterr().err
     assert cli_main(["ship", str(checkpoint), "--gait", "walk", *common]) == 2
     assert not dest.exists() and not docs.exists()  # nothing written below the bar
     assert cli_main(["ship", str(checkpoint), "--gait", "walk", "--force", *common]) == 0
