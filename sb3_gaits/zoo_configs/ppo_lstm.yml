@@ -58,6 +58,16 @@ CassieMultiGait-v0:
         to 0.69
       env_kwargs:
         multi_gait_kwargs: {offset_probs: [0.45, 0.35, 0.2]}
+    - from: 12_250_000
+      why: >-
+        R_cmd 1.0 -> 0.5 (E[R_bipedal] 1.5 over it, three times instead of 1.5): under the
+        hop command the policy kept both feet loaded (swing-phase force 150-165 N against
+        180 N in stance, duty 0.7 against about 0.5) and its agreement stayed at 0.55-0.58
+        from 10.5M to 12.1M; the single-gait hop run stood and walked the same way at R_cmd
+        1.0 and began to hop once R_cmd was lowered (docs/training/hop.md). Run (no flight:
+        a fast walk) and gallop (0.70) are short on the gait terms as well
+      env_kwargs:
+        weights: {cmd: 0.5, bipedal: 1.5}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
