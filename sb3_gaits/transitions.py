@@ -275,8 +275,10 @@ def make_sequence_env(
     env_kwargs: dict | None = None,
     **render_kwargs,
 ):
-    """The multi-gait env (from rest, randomization on, no time limit within the sequence)
-    in ``agent``'s replay settings, starting in the sequence's first gait and command."""
+    """``env_id``'s env (the multi-gait one; a single-gait one takes a sequence of its own gait
+    alone) in ``agent``'s replay settings, from rest, randomization on, no time limit within
+    the sequence, starting in the sequence's first gait and command; ``render_kwargs`` go to
+    the env (``render_mode``, ``width``, ``height``)."""
     from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
 
     first = sequence[0]
