@@ -127,3 +127,44 @@ def test_a_callback_that_stops_the_worker_rollout_leaves_vec_normalize_as_it_was
         assert venv.obs_rms.count == pytest.approx(before + 2 + 3 * 2)
     finally:
         venv.close()
+
+
+def test_callbacks_and_checkpoints_of_a_worker_rollout_see_vec_normalize_as_configured(tmp_path):
+    """The replay switches VecNormalize's observation handling off around each step: a
+    checkpoint saved from a callback in the middle of it must not carry the switch (a resumed
+    or evaluated checkpoint would then run on raw observations)."""
+    import gymnasium as gym
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from sb3_gaits.actor_workers import ActorWorkerVecEnv
+    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
+
+    class RecordNormObs(BaseCallback):
+        seen: list[bool] = []
+
+        def _on_step(self):
+            self.seen.append(self.model.get_vec_normalize_env().norm_obs)
+            return True
+
+    venv = VecNormalize(ActorWorkerVecEnv([lambda: gym.make("Pendulum-v1")] * 2))
+    model = MirrorRecurrentPPO(
+        "PDGainLstmPolicy",
+        venv,
+        n_steps=32,
+        trajectories_per_batch=4,
+        mirror_coef=0.0,
+        policy_kwargs=dict(lstm_hidden_size=8, n_lstm_layers=1),
+    )
+    record = RecordNormObs()
+    checkpoints = CheckpointCallback(5, str(tmp_path), save_vecnormalize=True)
+    try:
+        model.learn(64, callback=CallbackList([record, checkpoints]))
+    finally:
+        venv.close()
+    assert len(record.seen) == 32 and all(record.seen)
+    saved = sorted(tmp_path.glob("rl_model_vecnormalize_*_steps.pkl"))
+    assert len(saved) == 6  # mid-rollout saves, at every fifth step
+    for path in saved:
+        loaded = VecNormalize.load(str(path), DummyVecEnv([lambda: gym.make("Pendulum-v1")]))
+        assert loaded.norm_obs, path.name

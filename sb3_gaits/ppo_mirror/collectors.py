@@ -44,7 +44,8 @@ def _actor_workers(env: VecEnv) -> ActorWorkerVecEnv | None:
 @contextmanager
 def _observations_as_seen(env: VecEnv) -> Iterator[None]:
     """While open, a ``VecNormalize`` at the top of ``env`` leaves observations and their
-    statistics alone (rewards it still tracks and normalizes)."""
+    statistics alone (rewards it still tracks and normalizes). Keep it open around
+    ``env.step`` alone: whatever saves the VecNormalize meanwhile saves ``norm_obs=False``."""
     if not isinstance(env, VecNormalize) or not env.norm_obs:
         yield
         return
@@ -239,9 +240,13 @@ class ActorWorkerCollector(RolloutCollector):
     def _replay(self, model, env, workers, callback, buffer, segments, as_seen, next_obs) -> bool:
         """Step the recorded rollout through the VecEnv stack (``env``, over ``workers``) and
         the per-step bookkeeping; False when a callback stopped training."""
-        with workers.replaying(segments) as terminal_observations, _observations_as_seen(env):
+        with workers.replaying(segments) as terminal_observations:
             for step in range(len(next_obs)):
-                _, rewards, dones, infos = env.step(buffer.actions[step])
+                # Only the step itself skips the observations: the callbacks that follow see
+                # VecNormalize as configured, so a checkpoint saved from one (SB3's
+                # CheckpointCallback) keeps norm_obs on.
+                with _observations_as_seen(env):
+                    _, rewards, dones, infos = env.step(buffer.actions[step])
                 for i, obs in terminal_observations[step].items():
                     infos[i]["terminal_observation"] = as_seen(obs)
                 if not self.after_step(
