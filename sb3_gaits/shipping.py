@@ -41,6 +41,12 @@ from pathlib import Path
 
 from sb3_gaits.bar import all_passed, get_bar, verdict_table
 from sb3_gaits.envs.multi_gait import MULTI_GAIT_NAMES
+from sb3_gaits.evaluation import (
+    EvaluationResult,
+    evaluate_agent,
+    result_json,
+    save_force_figure,
+)
 from sb3_gaits.plotting import save_figure, save_learning_curve
 from sb3_gaits.run_folder import (
     TRAINED_AGENTS,
@@ -63,14 +69,14 @@ from sb3_gaits.zoo import MULTI_GAIT, REPO_ROOT, gait_env_id, load_model
 
 DOCS_AGENTS = REPO_ROOT / "docs" / "agents"
 MULTI_ENV_ID = "CassieMultiGait-v0"
-#: The paper's Fig. 2 (hop, gallop, walk), then run and stand: (gait, vx m/s, seconds) of the
-#: shipped multi-gait agent's GIF and gait diagram, each command inside its gait's bar.
+#: The paper's Fig. 2 (hop, gallop, walk), then run and stand, 3 s each: the shipped
+#: multi-gait agent's GIF and gait diagram, each command inside its gait's bar.
 FIG2_SEQUENCE = (
-    ("hop", 0.5, 3.0),
-    ("gallop", 1.0, 3.0),
-    ("walk", 1.0, 3.0),
-    ("run", 2.0, 3.0),
-    ("stand", 0.0, 3.0),
+    GaitSegment("hop", 0.5, 3.0),
+    GaitSegment("gallop", 1.0, 3.0),
+    GaitSegment("walk", 1.0, 3.0),
+    GaitSegment("run", 2.0, 3.0),
+    GaitSegment("stand", 0.0, 3.0),
 )
 #: The multi-gait env's keyword arguments that the single-gait env does not take.
 MULTI_GAIT_ONLY_ENV_KWARGS = ("gait", "multi_gait_kwargs", "measure_foot_position")
@@ -93,7 +99,7 @@ class BarEvaluation:
     """One gait's evaluation and the verdicts of its bar."""
 
     gait: str
-    result: object  # sb3_gaits.evaluation.EvaluationResult
+    result: EvaluationResult
     verdicts: list[tuple[str, bool, str]]
 
     @property
@@ -109,8 +115,6 @@ def evaluate_bar(
 ) -> BarEvaluation:
     """``checkpoint`` under ``gait``'s bar in ``env_id`` (the gait fixed to ``gait`` when the
     env is the multi-gait one)."""
-    from sb3_gaits.evaluation import evaluate_agent
-
     bar = get_bar(gait)
     result = evaluate_agent(
         checkpoint,
@@ -325,8 +329,6 @@ def _write_evidence(
     curve_csv: str | Path | None,
 ) -> None:
     """A single-gait agent's evidence in ``docs`` (see the module docstring)."""
-    from sb3_gaits.evaluation import save_force_figure
-
     docs.mkdir(parents=True, exist_ok=True)
     _write_evaluation(docs, checkpoint, {evaluation.gait: evaluation}, episodes, steps)
     save_force_figure(evaluation.result, docs / "fig5.png")
@@ -341,24 +343,28 @@ def _write_evaluation(
     docs: Path, checkpoint: Path, evaluations: dict[str, BarEvaluation], episodes: int, steps: int
 ) -> None:
     """``evaluation.txt`` (each gait's table and verdicts) and ``evaluation.json``."""
-    from sb3_gaits.evaluation import result_json
-
     header = (
         f"{checkpoint.name}, {episodes} episodes of {steps} steps per speed, "
         "dynamics randomization on\n\n"
     )
+    text = header + _report(evaluations)
     if len(evaluations) == 1:
         (evaluation,) = evaluations.values()
-        text = header + evaluation.report()
         data = {"rows": json.loads(result_json(evaluation.result)), "bar_met": evaluation.met}
     else:
-        text = header + "\n".join(f"## {g}\n\n{e.report()}" for g, e in evaluations.items())
         data = {
             g: {"rows": json.loads(result_json(e.result)), "bar_met": e.met}
             for g, e in evaluations.items()
         }
     (docs / "evaluation.txt").write_text(text)
     (docs / "evaluation.json").write_text(json.dumps(data, indent=2))
+
+
+def _report(evaluations: dict[str, BarEvaluation]) -> str:
+    """One gait's table and verdicts, or each gait's under a ``## gait`` heading."""
+    if len(evaluations) == 1:
+        return next(iter(evaluations.values())).report()
+    return "\n".join(f"## {g}\n\n{e.report()}" for g, e in evaluations.items())
 
 
 def _save_curve(checkpoint: Path, curve_csv: str | Path | None, docs: Path) -> None:
@@ -379,8 +385,6 @@ def _ship_multi_gait(
     transition_episodes: int,
 ) -> Shipped:
     """``ship --gait multi`` (see the module docstring)."""
-    from sb3_gaits.evaluation import save_force_figure
-
     evaluations = {
         g: evaluate_bar(checkpoint, g, MULTI_ENV_ID, episodes, steps, seed)
         for g in MULTI_GAIT_NAMES
@@ -388,9 +392,9 @@ def _ship_multi_gait(
     transitions = run_transitions(checkpoint, episodes=transition_episodes, seed=seed)
     met = all(e.met for e in evaluations.values()) and transitions.met()
     if not met and not force:
-        report = "\n".join(f"## {g}\n\n{e.report()}" for g, e in evaluations.items())
         raise ValueError(
-            f"{checkpoint} does not meet the multi-gait bars:\n{report}\n{transitions.text()}"
+            f"{checkpoint} does not meet the multi-gait bars:\n{_report(evaluations)}\n"
+            f"{transitions.text()}"
         )
     agent = export_agent(checkpoint, MULTI_ENV_ID, dest_root)
     docs = docs_root / "multi-gait"
@@ -404,9 +408,8 @@ def _ship_multi_gait(
     for g, evaluation in evaluations.items():
         save_force_figure(evaluation.result, docs / f"fig5_{g}.png")
     _save_curve(checkpoint, curve_csv, docs)
-    sequence = [GaitSegment(*segment) for segment in FIG2_SEQUENCE]
-    timeline = save_gif(agent, MULTI_ENV_ID, docs / "multi-gait.gif", sequence, seed=seed)
-    names = " -> ".join(segment.gait for segment in sequence)
+    timeline = save_gif(agent, MULTI_ENV_ID, docs / "multi-gait.gif", FIG2_SEQUENCE, seed=seed)
+    names = " -> ".join(segment.gait for segment in FIG2_SEQUENCE)
     save_figure(gait_diagram_figure(timeline, names), docs / "gait_diagram.png")
     single_gait = []
     for g, evaluation in evaluations.items():
