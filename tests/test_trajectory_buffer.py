@@ -95,20 +95,11 @@ def test_the_collector_follows_the_vec_env():
         workers.close()
 
 
-def test_a_callback_that_stops_the_worker_rollout_leaves_vec_normalize_as_it_was():
-    import gymnasium as gym
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from sb3_gaits.actor_workers import ActorWorkerVecEnv
+def _tiny_model(venv):
+    """A MirrorRecurrentPPO of 32-step rollouts and one small LSTM layer, no mirror loss."""
     from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
-    class StopAtFive(BaseCallback):
-        def _on_step(self):
-            return self.n_calls < 5
-
-    venv = VecNormalize(ActorWorkerVecEnv([lambda: gym.make("Pendulum-v1")] * 2))
-    model = MirrorRecurrentPPO(
+    return MirrorRecurrentPPO(
         "PDGainLstmPolicy",
         venv,
         n_steps=32,
@@ -116,6 +107,21 @@ def test_a_callback_that_stops_the_worker_rollout_leaves_vec_normalize_as_it_was
         mirror_coef=0.0,
         policy_kwargs=dict(lstm_hidden_size=8, n_lstm_layers=1),
     )
+
+
+def test_a_callback_that_stops_the_worker_rollout_leaves_vec_normalize_as_it_was():
+    import gymnasium as gym
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from sb3_gaits.actor_workers import ActorWorkerVecEnv
+
+    class StopAtFive(BaseCallback):
+        def _on_step(self):
+            return self.n_calls < 5
+
+    venv = VecNormalize(ActorWorkerVecEnv([lambda: gym.make("Pendulum-v1")] * 2))
+    model = _tiny_model(venv)
     try:
         model.learn(64, callback=StopAtFive())
         assert model.num_timesteps == 5 * 2  # stopped in the replay, at the fifth step
@@ -138,7 +144,6 @@ def test_callbacks_and_checkpoints_of_a_worker_rollout_see_vec_normalize_as_conf
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from sb3_gaits.actor_workers import ActorWorkerVecEnv
-    from sb3_gaits.ppo_mirror import MirrorRecurrentPPO
 
     class RecordNormObs(BaseCallback):
         seen: list[bool] = []
@@ -148,14 +153,7 @@ def test_callbacks_and_checkpoints_of_a_worker_rollout_see_vec_normalize_as_conf
             return True
 
     venv = VecNormalize(ActorWorkerVecEnv([lambda: gym.make("Pendulum-v1")] * 2))
-    model = MirrorRecurrentPPO(
-        "PDGainLstmPolicy",
-        venv,
-        n_steps=32,
-        trajectories_per_batch=4,
-        mirror_coef=0.0,
-        policy_kwargs=dict(lstm_hidden_size=8, n_lstm_layers=1),
-    )
+    model = _tiny_model(venv)
     record = RecordNormObs()
     checkpoints = CheckpointCallback(5, str(tmp_path), save_vecnormalize=True)
     try:
