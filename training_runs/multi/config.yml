@@ -59,6 +59,18 @@
           unchanged): from 1.5M to 6.75M the hop''s training contact agreement stayed
           at 0.50 to 0.52, what alternating feet score, while walk rose to 0.87, run
           to 0.76 and gallop to 0.69'
+      - env_kwargs:
+          weights:
+            bipedal: 1.5
+            cmd: 0.5
+        from: 12250000
+        why: 'R_cmd 1.0 -> 0.5 (E[R_bipedal] 1.5 over it, three times instead of 1.5):
+          under the hop command the policy kept both feet loaded (swing-phase force
+          150-165 N against 180 N in stance, duty 0.7 against about 0.5) and its agreement
+          stayed at 0.55-0.58 from 10.5M to 12.1M; the single-gait hop run stood and
+          walked the same way at R_cmd 1.0 and began to hop once R_cmd was lowered
+          (docs/training/hop.md). Run (no flight: a fast walk) and gallop (0.70) are
+          short on the gait terms as well'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
