@@ -57,6 +57,7 @@ from sb3_gaits.run_folder import (
     trained_agent_folder,
     training_env_id,
 )
+from sb3_gaits.transitions import ENV_ID as MULTI_ENV_ID
 from sb3_gaits.transitions import (
     GaitSegment,
     Timeline,
@@ -68,7 +69,6 @@ from sb3_gaits.transitions import (
 from sb3_gaits.zoo import MULTI_GAIT, REPO_ROOT, gait_env_id, load_model
 
 DOCS_AGENTS = REPO_ROOT / "docs" / "agents"
-MULTI_ENV_ID = "CassieMultiGait-v0"
 #: The paper's Fig. 2 (hop, gallop, walk), then run and stand, 3 s each: the shipped
 #: multi-gait agent's GIF and gait diagram, each command inside its gait's bar.
 FIG2_SEQUENCE = (
@@ -79,7 +79,7 @@ FIG2_SEQUENCE = (
     GaitSegment("stand", 0.0, 3.0),
 )
 #: The multi-gait env's keyword arguments that the single-gait env does not take.
-MULTI_GAIT_ONLY_ENV_KWARGS = ("gait", "multi_gait_kwargs", "measure_foot_position")
+MULTI_GAIT_ONLY_ENV_KWARGS = ("gait", "multi_gait_kwargs")
 
 
 @dataclass
@@ -137,7 +137,7 @@ def export_agent(
 
     ``trained_env_id`` (default ``env_id``) is the env it was trained on: a multi-gait
     checkpoint exported as a single-gait agent gets files that describe the single-gait env
-    (:func:`_describe_as_single_gait`)."""
+    (:func:`_write_replay_env_kwargs`)."""
     trained_env_id = trained_env_id or env_id
     stats = checkpoint_stats_path(checkpoint)
     if not stats.is_file():
@@ -159,47 +159,40 @@ def export_agent(
     copy_meta_files(checkpoint, run / env_id, trained_env_id)
     agent = run / f"{env_id}.zip"
     if (run / env_id / "args.yml").is_file():
-        _write_replay_env_kwargs(agent, env_id)
-        if trained_env_id != env_id:
-            _describe_as_single_gait(agent, env_id)
+        _write_replay_env_kwargs(agent, env_id, single_gait=trained_env_id != env_id)
     return agent
 
 
-def _write_replay_env_kwargs(agent: Path, env_id: str) -> None:
+def _write_replay_env_kwargs(agent: Path, env_id: str, single_gait: bool = False) -> None:
     """Make the shipped ``args.yml`` carry the env an agent is replayed in: rl-zoo's enjoy
     builds its env from ``args.yml``'s ``env_kwargs`` alone, so without this it would miss
     ``config.yml``'s (the reward's force scale) and keep training-only devices (episodes that
-    start moving). ``config.yml`` stays as trained."""
+    start moving). ``config.yml`` stays as trained.
+
+    With ``single_gait`` (a multi-gait agent exported for the single-gait ``env_id``) both
+    files describe that env: its id, the env kwargs without the multi-gait ones, and in
+    ``config.yml`` the schedule's stage in force as plain ``env_kwargs`` (the schedule set
+    multi-gait kwargs, and stays with the multi-gait run's files) beside the training
+    hyperparameters."""
     import yaml
 
     from sb3_gaits.evaluation import replay_env_kwargs
 
-    path = agent.parent / env_id / "args.yml"
-    args = yaml.load(path.read_text(), Loader=yaml.UnsafeLoader)
-    args["env_kwargs"] = replay_env_kwargs(agent, env_id)
-    path.write_text(yaml.dump(args))
-
-
-def _describe_as_single_gait(agent: Path, env_id: str) -> None:
-    """Rewrite a multi-gait agent's ``args.yml`` and ``config.yml`` (already carrying its
-    replay kwargs) for the single-gait ``env_id``: that env id, and env kwargs without the
-    multi-gait ones. ``config.yml`` keeps the training hyperparameters and records the
-    schedule's stage in force as plain ``env_kwargs``: the schedule itself set multi-gait
-    kwargs, and stays with the multi-gait run's files."""
-    import yaml
-
     folder = agent.parent / env_id
     args = yaml.load((folder / "args.yml").read_text(), Loader=yaml.UnsafeLoader)
-    kwargs = {k: v for k, v in args["env_kwargs"].items() if k not in MULTI_GAIT_ONLY_ENV_KWARGS}
-    args["env"], args["env_kwargs"] = env_id, kwargs
+    kwargs = replay_env_kwargs(agent, env_id)
+    if single_gait:
+        kwargs = {k: v for k, v in kwargs.items() if k not in MULTI_GAIT_ONLY_ENV_KWARGS}
+        args["env"] = env_id
+        if (folder / "config.yml").is_file():
+            config = read_zoo_yaml(folder / "config.yml")
+            config.pop("schedule", None)
+            config["env_kwargs"] = kwargs
+            config["trained_on"] = MULTI_ENV_ID
+            # As rl-zoo writes it (an OrderedDict), which its enjoy reads back.
+            (folder / "config.yml").write_text(yaml.dump(OrderedDict(config)))
+    args["env_kwargs"] = kwargs
     (folder / "args.yml").write_text(yaml.dump(args))
-    if (folder / "config.yml").is_file():
-        config = read_zoo_yaml(folder / "config.yml")
-        config.pop("schedule", None)
-        config["env_kwargs"] = kwargs
-        config["trained_on"] = MULTI_ENV_ID
-        # As rl-zoo writes it (an OrderedDict), which its enjoy reads back.
-        (folder / "config.yml").write_text(yaml.dump(OrderedDict(config)))
 
 
 def save_gif(
