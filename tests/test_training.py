@@ -119,6 +119,7 @@ def test_tiny_learn(learn_gains, normalize, mirror_coef):
     assert model.policy.action_net.out_features == (30 if learn_gains else 10)
 
 
+@needs_model
 def test_tensorboard_runs_are_named_after_the_algorithm(tmp_path):
     model = make_model(tensorboard_log=str(tmp_path))
     model.learn(64)
