@@ -607,6 +607,38 @@ def test_speed_error_scale_sets_the_speed_kernel(env_id):
     assert steps == 10  # every step was checked: none ended the episode
 
 
+def test_omega_scaled_holds_a_standing_robot_to_its_zero_command():
+    from sb3_gaits.rewards import q_foot_speed, q_speed_error
+
+    kwargs = dict(gait="stand", speed_error_scale=1.25)
+    paper = gym.make("CassieMultiGait-v0", **kwargs)
+    held = gym.make("CassieMultiGait-v0", omega_scaled=["foot_force"], **kwargs)
+    assert held.get_wrapper_attr("omega_scaled") == ("foot_force",)
+    moved = 0
+    for (w, _, info), (_, _, paper_info) in zip(
+        _weighted_random_steps(held, 3, 15), _weighted_random_steps(paper, 3, 15), strict=True
+    ):
+        record = info["step_record"]
+        assert tuple(record.command) == (0.0, 0.0)
+        vx = record.pelvis_velocity[0]
+        assert info["reward_x_speed"] == pytest.approx(w[4] * q_speed_error(0, vx, 1.0, 1.25))
+        speed = q_foot_speed(record.foot_velocity[0], 1.0)
+        assert info["reward_foot_speed_left"] == pytest.approx(w[2] * speed, abs=1e-12)
+        # The same steps (rewards do not act on the robot): the force term is the paper's,
+        # scaled by omega ~ 0.007 at this swing ratio, so the standing swing asks no lift.
+        np.testing.assert_array_equal(record.foot_force, paper_info["step_record"].foot_force)
+        assert info["reward_foot_force_left"] == paper_info["reward_foot_force_left"]
+        for name in ("x_speed", "foot_speed_left"):  # omega ~ 0: almost unmeasured
+            assert abs(paper_info[f"reward_{name}"]) < abs(info[f"reward_{name}"]) / 20 + 1e-12
+        moved += abs(vx) > 0.01
+    assert moved > 0  # the random actions moved the pelvis, so the speed term was tested
+
+
+def test_bad_omega_scaled_is_refused_by_the_env():
+    with pytest.raises(ValueError, match="omega_scaled takes each of"):
+        gym.make("CassieGait-v0", omega_scaled=["x_speed", "pelvis_speed"])
+
+
 @pytest.mark.parametrize("scale", [0.0, -0.5, float("nan"), float("inf")])
 def test_bad_speed_error_scale_is_refused(scale):
     with pytest.raises(ValueError, match="speed_error_scale"):

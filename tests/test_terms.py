@@ -178,6 +178,57 @@ def test_step_measurements_are_the_appendix_kernels_by_hand():
     assert m.foot_speed == (q[2], q[3]) and m.pelvis_acc == q[9]
 
 
+def _standing_step(**kwargs):
+    from sb3_gaits.rewards import step_measurements
+
+    return step_measurements(
+        foot_force=np.array([[0.0, 0.0, 150.0], [0.0, 0.0, 20.0]]),
+        foot_velocity=np.array([[0.2, 0.0, 0.1], [0.0, 0.3, 0.0]]),
+        command=np.zeros(2),
+        pelvis_velocity=np.array([0.2, -0.05, 0.0]),
+        pelvis_orientation=np.array([1.0, 0, 0, 0]),
+        target_orientation=np.array([1.0, 0, 0, 0]),
+        action=np.full(4, 0.1),
+        previous_action=np.zeros(4),
+        torque=np.array([30.0, 40.0]),
+        angular_velocity=np.array([0, 0, 0.5]),
+        linear_acceleration=np.array([0, 1.0, 0.0]),
+        foot_force_scale=100.0,
+        **kwargs,
+    )
+
+
+def test_terms_left_out_of_omega_scaled_keep_their_weight_in_the_standing_region():
+    moving, standing = _standing_step(omega=1.0), _standing_step(omega=0.0)
+    # The Appendix: omega ~ 0 switches the feet and the speed errors off, nothing else.
+    np.testing.assert_array_equal(standing[:6], 0.0)
+    assert (moving[:6] > 0).all()
+    np.testing.assert_array_equal(standing[6:], moving[6:])
+    held = _standing_step(omega=0.0, omega_scaled=("foot_force",))
+    np.testing.assert_array_equal(held[:2], 0.0)  # the force still goes unmeasured
+    np.testing.assert_array_equal(held[2:], moving[2:])  # feet and pelvis held still
+    only_speed = _standing_step(omega=0.0, omega_scaled=["foot_force", "foot_speed"])
+    np.testing.assert_array_equal(only_speed[:4], 0.0)
+    np.testing.assert_array_equal(only_speed[4:], moving[4:])
+
+
+@pytest.mark.parametrize(
+    ("names", "message"),
+    [
+        ("x_speed", "a list of term names"),
+        (["pelvis_speed"], "'pelvis_speed' is not one of them"),
+        (["x_speed", "x_speed"], "at most once"),
+        ([1.0], "a list of term names"),
+    ],
+)
+def test_bad_omega_scaled_is_refused_with_the_valid_names(names, message):
+    from sb3_gaits.rewards import OMEGA_SCALED_TERMS, check_omega_scaled
+
+    with pytest.raises(ValueError, match=message) as error:
+        check_omega_scaled(names)
+    assert all(name in str(error.value) for name in OMEGA_SCALED_TERMS)
+
+
 def test_reward_weights_from_a_mapping():
     weights = RewardWeights.coerce({"cmd": 0.5})
     assert weights == RewardWeights(cmd=0.5) and weights.bipedal == RewardWeights().bipedal

@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from sb3_gaits.envs.cassie import CassieEnv
 from sb3_gaits.envs.gait_wrapper import PeriodicGaitWrapper
 from sb3_gaits.envs.multi_gait import MultiGaitWrapper, multi_gait_spec
 from sb3_gaits.rewards import GaitSpec, RewardWeights, make_gait
-from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
+from sb3_gaits.rewards.terms import (
+    OMEGA_SCALED_TERMS,
+    PAPER_FOOT_FORCE_SCALE,
+    PAPER_SPEED_ERROR_SCALE,
+)
 
 
 def make_cassie_gait_env(
@@ -20,6 +24,7 @@ def make_cassie_gait_env(
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     period: float | None = None,
     speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
+    omega_scaled: Sequence[str] = OMEGA_SCALED_TERMS,
     **cassie_kwargs: Any,
 ) -> PeriodicGaitWrapper:
     """:class:`CassieEnv` under :class:`PeriodicGaitWrapper` (``CassieGait-v0``).
@@ -33,6 +38,7 @@ def make_cassie_gait_env(
         same phases at another cadence, e.g. ``period=0.6`` for a quicker walk.
     :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
         :class:`PeriodicGaitWrapper`).
+    :param omega_scaled: the measurements omega scales (see :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments (``dynamics_randomization``,
         ``command``, ``reset_noise_scale``, ``render_mode``, ``physics_dt``, ...).
     """
@@ -49,6 +55,7 @@ def make_cassie_gait_env(
         random_start_phase,
         foot_force_scale=foot_force_scale,
         speed_error_scale=speed_error_scale,
+        omega_scaled=omega_scaled,
     )
 
 
@@ -58,6 +65,7 @@ def make_cassie_multi_gait_env(
     multi_gait_kwargs: dict[str, Any] | None = None,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
+    omega_scaled: Sequence[str] = OMEGA_SCALED_TERMS,
     **cassie_kwargs: Any,
 ) -> MultiGaitWrapper:
     """:class:`CassieEnv` under :class:`MultiGaitWrapper` (``CassieMultiGait-v0``).
@@ -71,6 +79,7 @@ def make_cassie_multi_gait_env(
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
     :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
         :class:`PeriodicGaitWrapper`).
+    :param omega_scaled: the measurements omega scales (see :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments.
     """
     # The transition penalties measure the distance between the feet.
@@ -83,5 +92,6 @@ def make_cassie_multi_gait_env(
         gait,
         foot_force_scale=foot_force_scale,
         speed_error_scale=speed_error_scale,
+        omega_scaled=omega_scaled,
         **(multi_gait_kwargs or {}),
     )

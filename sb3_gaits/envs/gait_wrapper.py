@@ -12,7 +12,7 @@ Another biped that offers the same serves as well.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -32,7 +32,12 @@ from sb3_gaits.rewards import (
 )
 from sb3_gaits.rewards import omega as locomotion_weight
 from sb3_gaits.rewards.composition import RewardBreakdown, no_reward, single_gait_reward
-from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
+from sb3_gaits.rewards.terms import (
+    OMEGA_SCALED_TERMS,
+    PAPER_FOOT_FORCE_SCALE,
+    PAPER_SPEED_ERROR_SCALE,
+    check_omega_scaled,
+)
 
 
 def _positive_scale(name: str, value: float, what: str) -> float:
@@ -85,6 +90,13 @@ class PeriodicGaitWrapper(gym.Wrapper):
     :param speed_error_scale: speed error (m/s) at which q_xdot = 1 - exp(-|error| / scale)
         reaches 1 - 1/e (times omega). The default, 0.5 m/s, is the Appendix's rate 2; a larger
         scale keeps the kernel from saturating at the large errors of a start from rest.
+    :param omega_scaled: the measurements omega scales, from ``"foot_force"``,
+        ``"foot_speed"``, ``"x_speed"`` and ``"y_speed"`` (default: all four, the Appendix's).
+        A term left out keeps its full weight in the standing region: without ``"x_speed"``
+        and ``"y_speed"`` a standing robot is held to its command (zero when standing),
+        without ``"foot_speed"`` it is asked to keep its feet still (the short swing of a
+        standing gait leaves the speed coefficient below zero all cycle). Keep
+        ``"foot_force"``: that swing would otherwise ask a foot to lift.
     """
 
     def __init__(
@@ -96,6 +108,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         contact_threshold: float = CONTACT_FORCE_THRESHOLD,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
         speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
+        omega_scaled: Sequence[str] = OMEGA_SCALED_TERMS,
     ):
         super().__init__(env)
         self.contact_threshold = float(contact_threshold)
@@ -105,6 +118,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
         self.speed_error_scale = _positive_scale(
             "speed_error_scale", speed_error_scale, "speed in m/s"
         )
+        self.omega_scaled = check_omega_scaled(omega_scaled)
         self._reward_keys = [f"reward_{name}" for name in (*self.term_names, "bias")]
         self._no_reward = no_reward(self.term_names)
         self._use_gait(make_gait(gait))
@@ -222,6 +236,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
             self._omega,
             self.foot_force_scale,
             self.speed_error_scale,
+            self.omega_scaled,
         )
 
     def reward(self, info: dict) -> RewardBreakdown:

@@ -3,7 +3,7 @@ one commanded gait, with the Appendix's transition penalties and R_multi."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -23,7 +23,11 @@ from sb3_gaits.rewards import (
 )
 from sb3_gaits.rewards.composition import RewardBreakdown, multi_gait_reward
 from sb3_gaits.rewards.gait import DEFAULT_KAPPA
-from sb3_gaits.rewards.terms import PAPER_FOOT_FORCE_SCALE, PAPER_SPEED_ERROR_SCALE
+from sb3_gaits.rewards.terms import (
+    OMEGA_SCALED_TERMS,
+    PAPER_FOOT_FORCE_SCALE,
+    PAPER_SPEED_ERROR_SCALE,
+)
 
 #: The gaits ``CassieMultiGait-v0`` takes by name: the two-beat presets, and standing as a
 #: two-beat gait in the standing region (the single-gait ``stand`` preset has one phase per
@@ -134,6 +138,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
     :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
         :class:`PeriodicGaitWrapper`).
+    :param omega_scaled: the measurements omega scales (see :class:`PeriodicGaitWrapper`).
     """
 
     def __init__(
@@ -151,6 +156,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         random_start_phase: bool = True,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
         speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
+        omega_scaled: Sequence[str] = OMEGA_SCALED_TERMS,
     ):
         for name, (low, high), lowest, highest in (
             ("swing_range", swing_range, STANDING_SWING, 1.0),
@@ -184,6 +190,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
             random_start_phase,
             foot_force_scale=foot_force_scale,
             speed_error_scale=speed_error_scale,
+            omega_scaled=omega_scaled,
         )
 
     def set_gait(self, gait: str | GaitSpec) -> None:

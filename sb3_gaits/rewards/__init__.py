@@ -27,6 +27,8 @@ from sb3_gaits.rewards.gait import (
 )
 from sb3_gaits.rewards.indicator import expected_indicator, lifted_vonmises_cdf
 from sb3_gaits.rewards.terms import (
+    OMEGA_SCALED_TERMS,
+    check_omega_scaled,
     omega,
     q_action_diff,
     q_foot_force,
@@ -51,8 +53,10 @@ __all__ = [
     "RewardBreakdown",
     "RewardWeights",
     "MEASUREMENT_NAMES",
+    "OMEGA_SCALED_TERMS",
     "TRANSITION_NAMES",
     "component_weights",
+    "check_omega_scaled",
     "compose_reward",
     "expected_indicator",
     "lifted_vonmises_cdf",

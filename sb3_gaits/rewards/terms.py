@@ -10,7 +10,7 @@ values (sequences of floats or 1-d arrays), the one implementation the environme
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,6 +31,28 @@ ORIENTATION_RATE = 3.0  # on 1 - (q . q_des)^2
 ACTION_DIFF_RATE = 5.0  # on ||a_t - a_{t-1}||
 TORQUE_RATE = 0.05  # on ||tau||
 PELVIS_ACC_RATE = 0.10  # on ||pelvis_rot|| + ||pelvis_acc||
+
+#: The measurements the Appendix table scales by omega: in the standing region (omega ~ 0) the
+#: feet and the pelvis speed go unmeasured. The gait envs' ``omega_scaled`` may leave some out.
+OMEGA_SCALED_TERMS = ("foot_force", "foot_speed", "x_speed", "y_speed")
+
+
+def check_omega_scaled(names: Collection[str]) -> tuple[str, ...]:
+    """``names`` as a tuple, or ``ValueError`` unless each is one of :data:`OMEGA_SCALED_TERMS`
+    (each at most once)."""
+    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+        raise ValueError(
+            f"omega_scaled must be a list of term names from {list(OMEGA_SCALED_TERMS)}, "
+            f"got {names!r}"
+        )
+    names = tuple(names)
+    unknown = [n for n in names if n not in OMEGA_SCALED_TERMS]
+    if unknown or len(set(names)) != len(names):
+        raise ValueError(
+            f"omega_scaled takes each of {list(OMEGA_SCALED_TERMS)} at most once, got "
+            f"{list(names)}" + (f" ({unknown[0]!r} is not one of them)" if unknown else "")
+        )
+    return names
 
 
 def _kernel(rate: float, x: float) -> float:
@@ -155,6 +177,7 @@ def step_measurements(
     omega: float = 1.0,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
+    omega_scaled: Collection[str] = OMEGA_SCALED_TERMS,
 ) -> Array:
     """All Appendix measurements of one step, for one robot, through the per-term functions.
 
@@ -175,21 +198,26 @@ def step_measurements(
     :param foot_force_scale: force scale of q_frc, N (see :func:`q_foot_force`).
     :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
         :func:`q_speed_error`).
+    :param omega_scaled: the measurements ``omega`` scales (names of
+        :data:`OMEGA_SCALED_TERMS`, the Appendix's all four); the others use omega 1.
     :return: array of 10 q values: force left, force right, speed left, speed right, x speed,
         y speed, orientation, action difference, torque, pelvis acceleration.
     """
     omega = float(omega)
+    w_force, w_foot_speed, w_x, w_y = (
+        omega if term in omega_scaled else 1.0 for term in OMEGA_SCALED_TERMS
+    )
     force_left, force_right = np.asarray(foot_force).tolist()
     speed_left, speed_right = np.asarray(foot_velocity).tolist()
     (cx, cy), (vx, vy) = np.asarray(command)[:2].tolist(), np.asarray(pelvis_velocity)[:2].tolist()
     return np.array(
         [
-            q_foot_force(force_left, omega, foot_force_scale),
-            q_foot_force(force_right, omega, foot_force_scale),
-            q_foot_speed(speed_left, omega),
-            q_foot_speed(speed_right, omega),
-            q_speed_error(cx, vx, omega, speed_error_scale),
-            q_speed_error(cy, vy, omega, speed_error_scale),
+            q_foot_force(force_left, w_force, foot_force_scale),
+            q_foot_force(force_right, w_force, foot_force_scale),
+            q_foot_speed(speed_left, w_foot_speed),
+            q_foot_speed(speed_right, w_foot_speed),
+            q_speed_error(cx, vx, w_x, speed_error_scale),
+            q_speed_error(cy, vy, w_y, speed_error_scale),
             q_orientation(
                 np.asarray(pelvis_orientation).tolist(), np.asarray(target_orientation).tolist()
             ),

@@ -68,6 +68,19 @@ CassieMultiGait-v0:
         a fast walk) and gallop (0.70) are short on the gait terms as well
       env_kwargs:
         weights: {cmd: 0.5, bipedal: 1.5}
+    - from: 21_250_000
+      why: >-
+        standing held still: omega ~ 0 switches the feet and the pelvis speed off in the
+        standing region (the Appendix), which leaves stillness to the standing cost, and in
+        training that cost is saturated (||a_t - a_{t-1}|| is about 2.6 under the exploration
+        noise, so q_standing_cost = 0.99 whatever the robot does). Standing's training
+        agreement stayed at 0.72-0.75 from 1.5M to 21M, and at 20.5M a commanded stand
+        drifted at 0.10 m/s with each foot down 91-94% of the time. From here the foot speed
+        and the pelvis speed keep their weight when standing (its command is zero); the force
+        does not, so the short swing of a standing gait asks no lift. Locomotion (omega ~ 1)
+        is unchanged
+      env_kwargs:
+        omega_scaled: [foot_force]
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
