@@ -37,6 +37,9 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from sb3_gaits.policies import LstmActor
 from sb3_gaits.trajectories import split_trajectories
 
+#: Seconds a worker is given to exit after SIGTERM when the env closes mid-collection.
+WORKER_EXIT_TIMEOUT = 10.0
+
 
 @dataclass(frozen=True)
 class ObservationNormalizer:
@@ -284,6 +287,8 @@ class ActorWorkerVecEnv(SubprocVecEnv):
     def __init__(self, env_fns: list[Callable[[], gym.Env]], start_method: str | None = None):
         super().__init__([partial(_wrapped, fn) for fn in env_fns], start_method=start_method)
         self._replay: Iterator[VecEnvStepReturn] | None = None
+        # Whether workers still owe segments of a collection (set while one is under way).
+        self._collecting = False
 
     @contextmanager
     def replaying(
@@ -357,6 +362,7 @@ class ActorWorkerVecEnv(SubprocVecEnv):
                 os.getpid(),
             )
             remote.send(("env_method", ("collect_segment", args, {})))
+            self._collecting = True
         segments = []
         for i, remote in enumerate(self.remotes):
             try:
@@ -366,4 +372,24 @@ class ActorWorkerVecEnv(SubprocVecEnv):
                     f"env worker {i} died while collecting a rollout segment (its traceback "
                     "is printed above)"
                 ) from None
+        self._collecting = False
         return segments
+
+    def close(self) -> None:
+        """Close the workers; during a collection (an interrupted ``learn``, Ctrl-C) stop them
+        instead: a worker blocked sending its segment would never read the close request."""
+        if self.closed or not self._collecting:
+            super().close()
+            return
+        for process in self.processes:
+            process.terminate()
+        for i, process in enumerate(self.processes):
+            process.join(timeout=WORKER_EXIT_TIMEOUT)
+            if process.is_alive():
+                raise RuntimeError(
+                    f"env worker {i} (pid {process.pid}) did not stop within "
+                    f"{WORKER_EXIT_TIMEOUT:g} s of SIGTERM while closing mid-collection"
+                )
+        for remote in self.remotes:
+            remote.close()
+        self._collecting, self.closed = False, True

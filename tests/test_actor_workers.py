@@ -153,3 +153,32 @@ def test_a_worker_that_dies_mid_segment_is_reported():
         model.env.close()
         with contextlib.suppress(BrokenPipeError, EOFError):  # its workers are gone
             venv.close()
+
+
+def test_closing_during_a_collection_stops_the_workers_instead_of_hanging():
+    # An interrupted learn (Ctrl-C while the workers collect) closes the env with segments
+    # still owed; a worker blocked sending one (larger than the pipe's buffer) used to keep
+    # close waiting forever.
+    import threading
+    from multiprocessing.connection import Connection
+    from unittest import mock
+
+    model = make_model(ActorWorkerVecEnv)
+    venv = ActorWorkerVecEnv([lambda: __import__("gymnasium").make("CassieWalk-v0")] * 2)
+    try:
+        venv.reset()
+        zero = np.zeros((2, 2, 16), np.float32)
+        with (
+            mock.patch.object(Connection, "recv", side_effect=KeyboardInterrupt),
+            pytest.raises(KeyboardInterrupt),
+        ):
+            venv.collect_segments(
+                model.policy.actor_copy(), None, 400, (zero, zero), [True, True], [0, 1], 300
+            )
+        closer = threading.Thread(target=venv.close, daemon=True)
+        closer.start()
+        closer.join(timeout=60)
+        assert not closer.is_alive(), "close hung on workers that still owed segments"
+        assert venv.closed and not any(p.is_alive() for p in venv.processes)
+    finally:
+        model.env.close()
