@@ -263,6 +263,8 @@ def ship(
     :raises ValueError: when a bar is not met and ``force`` is off; nothing is written then.
     """
     checkpoint = Path(checkpoint)
+    # Refuses a gait the checkpoint was not trained on, before anything runs (the multi-gait
+    # branch evaluates each of its gaits in the multi-gait env itself).
     evaluated_in = _evaluation_env_id(checkpoint, gait)
     if gait == MULTI_GAIT:
         return _ship_multi_gait(
