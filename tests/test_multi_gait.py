@@ -119,6 +119,41 @@ def test_drawn_commands_follow_the_family():
 
 
 @needs_model
+def test_forward_speeds_replace_a_familys_command_range():
+    # The single-gait hop drifted forward under a zero command until a third of its commands
+    # were backwards (docs/training/hop.md): a recipe can ask the same of the multi-gait hop.
+    env = gym.make(
+        "CassieMultiGait-v0",
+        zero_command_prob=0.0,
+        multi_gait_kwargs={"forward_speeds": {"hop": [-0.5, -0.2]}, "offset_probs": (1, 0, 0)},
+    )
+    assert env.get_wrapper_attr("forward_speeds")["walk"] == FAMILY_FORWARD_SPEEDS["walk"]
+    layout = env.get_wrapper_attr("observation_layout")
+    hops = []
+    for seed in range(20):
+        obs, info = env.reset(seed=seed)
+        if info["gait_family"] == "hop":
+            hops.append(float(obs[layout["command"]][0]))
+    assert len(hops) > 10 and all(-0.5 <= vx <= -0.2 for vx in hops)
+
+
+@needs_model
+@pytest.mark.parametrize(
+    ("ranges", "message"),
+    [
+        ({"stand": (0.0, 1.0)}, "takes ranges for walk, run, hop, gallop"),
+        ({"skip": (0.0, 1.0)}, "got 'skip'"),
+        ({"hop": (1.0, 0.0)}, r"forward_speeds\['hop'\] must be \(low, high\)"),
+        ({"run": "fast"}, r"forward_speeds\['run'\] must be"),
+        ({"run": (1.0, float("nan"))}, r"forward_speeds\['run'\] must be"),
+    ],
+)
+def test_bad_forward_speeds_are_refused(ranges, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make("CassieMultiGait-v0", multi_gait_kwargs={"forward_speeds": ranges})
+
+
+@needs_model
 @pytest.mark.parametrize("name", MULTI_GAIT_NAMES)
 def test_a_fixed_gait_is_kept_through_every_step(name):
     env = gym.make(

@@ -3,6 +3,7 @@ one commanded gait, with the Appendix's transition penalties and R_multi."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -45,6 +46,30 @@ FAMILY_FORWARD_SPEEDS = {
     "hop": (0.0, 1.0),
     "gallop": (0.0, 1.5),
 }
+
+
+def _forward_speeds(ranges: Mapping[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+    """:data:`FAMILY_FORWARD_SPEEDS` with ``ranges`` replacing some families' ranges, or
+    ``ValueError`` naming a family that cannot take one or a range that is not low <= high."""
+    moving = [name for name in FAMILY_FORWARD_SPEEDS if name != "stand"]
+    speeds = dict(FAMILY_FORWARD_SPEEDS)
+    for family, value in ranges.items():
+        if family not in moving:
+            raise ValueError(
+                f"forward_speeds takes ranges for {', '.join(moving)} (standing is commanded "
+                f"zero), got {family!r}"
+            )
+        try:
+            low, high = (float(v) for v in value)
+        except (TypeError, ValueError):
+            low, high = math.nan, math.nan
+        if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+            raise ValueError(
+                f"forward_speeds[{family!r}] must be (low, high) in m/s with low <= high, "
+                f"got {value!r}"
+            )
+        speeds[family] = (low, high)
+    return speeds
 
 
 def gait_family(gait: GaitSpec, tolerance: float = 0.05) -> str:
@@ -105,7 +130,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     | swing ratio | U(``stand_swing_range``) with ``stand_prob``, else U(``swing_range``) |
     | offsets | theta_left 0; theta_right 0, 0.5 or U(0, 0.5), by ``offset_probs`` |
     | period | U(``period_range``) s |
-    | command | vx ~ U(:data:`FAMILY_FORWARD_SPEEDS` of :func:`gait_family`), vy as the inner env |
+    | command | vx ~ U(``forward_speeds`` of :func:`gait_family`), vy as the inner env |
 
     The command is zero when standing and with the inner env's ``zero_command_prob``; an inner
     env built with a fixed ``command=`` keeps it.
@@ -130,6 +155,9 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     :param stand_prob: share of gaits drawn from the standing region.
     :param switch_prob: per-step probability of drawing a new gait mid-episode.
     :param period_range: cycle periods drawn, s (the presets use 0.6 s, standing 0.8 s).
+    :param forward_speeds: commanded forward speed ranges (m/s, ``(low, high)``) of some of
+        the families walk, run, hop and gallop, replacing theirs in
+        :data:`FAMILY_FORWARD_SPEEDS` (e.g. ``{"hop": (-0.5, 1.0)}``, backwards as well).
     :param offset_probs: probabilities of theta_right 0 (hop), 0.5 (walk, run) and U(0, 0.5)
         (gallop and the gaits between), summing to 1; None draws each a third of the time
         (the draws of earlier versions, number for number).
@@ -152,6 +180,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         switch_prob: float = 1.0 / 200.0,
         period_range: tuple[float, float] = (0.6, 0.8),
         offset_probs: tuple[float, float, float] | None = None,
+        forward_speeds: Mapping[str, tuple[float, float]] | None = None,
         kappa: float = DEFAULT_KAPPA,
         random_start_phase: bool = True,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
@@ -176,6 +205,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
                     f"summing to 1, got {offset_probs!r}"
                 )
         self.offset_probs = offset_probs
+        self.forward_speeds = _forward_speeds(forward_speeds or {})
         self.fixed_gait = None if gait is None else multi_gait_spec(gait)
         self.swing_range = swing_range
         self.stand_swing_range = stand_swing_range
@@ -221,7 +251,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         family = gait_family(gait)
         if family == "stand" or rng.random() < inner.zero_command_prob:
             return np.zeros(2)
-        vx = rng.uniform(*FAMILY_FORWARD_SPEEDS[family])
+        vx = rng.uniform(*self.forward_speeds[family])
         return np.array([vx, rng.uniform(*inner.command_range[1])])
 
     def _draw(self) -> NDArray[np.float64] | None:
