@@ -219,6 +219,7 @@ def test_terms_left_out_of_omega_scaled_keep_their_weight_in_the_standing_region
         (["pelvis_speed"], "'pelvis_speed' is not one of them"),
         (["x_speed", "x_speed"], "at most once"),
         ([1.0], "a list of term names"),
+        (5, "a list of term names"),
     ],
 )
 def test_bad_omega_scaled_is_refused_with_the_valid_names(names, message):

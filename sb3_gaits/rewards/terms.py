@@ -40,7 +40,11 @@ OMEGA_SCALED_TERMS = ("foot_force", "foot_speed", "x_speed", "y_speed")
 def check_omega_scaled(names: Collection[str]) -> tuple[str, ...]:
     """``names`` as a tuple, or ``ValueError`` unless each is one of :data:`OMEGA_SCALED_TERMS`
     (each at most once)."""
-    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+    if (
+        not isinstance(names, Collection)
+        or isinstance(names, str)
+        or not all(isinstance(n, str) for n in names)
+    ):
         raise ValueError(
             f"omega_scaled must be a list of term names from {list(OMEGA_SCALED_TERMS)}, "
             f"got {names!r}"
