@@ -32,6 +32,7 @@ run).
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -246,7 +247,8 @@ class RebuildableEnv(gym.Wrapper):
 class ScheduleCallback(BaseCallback):
     """Applies a :class:`Schedule` at rollout starts: hyperparameters on the model, env kwargs
     by rebuilding the training envs (and ``eval_envs``) in place; logs ``schedule/stage`` and
-    the scheduled numbers to TensorBoard.
+    the scheduled numbers to TensorBoard, and where each stage begins the scheduled values in
+    force that are not numbers (``omega_scaled: [foot_force]``) as text (JSON).
 
     :param schedule: the stages.
     :param base_env_kwargs: the env kwargs the envs were built with (config and command line).
@@ -293,6 +295,10 @@ class ScheduleCallback(BaseCallback):
             samples, self.base_env_kwargs, self._base_hyperparams
         )
         stage = self.schedule.stage_at(samples)
+        if stage != self._stage:
+            # What a scalar cannot show (a list of names, a string), as text, where a stage begins.
+            for key, value in _texts("", self._scheduled(env_kwargs)):
+                self.logger.record(f"schedule/{key}", value, exclude=("stdout", "log"))
         if stage != self._stage and self.verbose and stage >= 0:
             entry = self.schedule.stages[stage]
             print(
@@ -339,6 +345,14 @@ def _set_model_value(model, key: str, value: Any) -> None:
         model.clip_range = FloatSchedule(value)
     else:
         setattr(model, key, value)
+
+
+def _texts(prefix: str, values: dict):
+    for key, value in sorted(values.items()):
+        if isinstance(value, dict):
+            yield from _texts(f"{prefix}{key}.", value)
+        elif not _number(value):
+            yield f"{prefix}{key}", json.dumps(value)
 
 
 def _numbers(prefix: str, values: dict):

@@ -147,8 +147,11 @@ def test_stages_apply_at_their_sample_counts_in_every_env(vec_env_cls):
         seed=0,
         policy_kwargs=dict(lstm_hidden_size=16),
     )
+    # A list-valued env kwarg beside the numbers (it changes nothing for a walk: omega ~ 1).
+    stages = [dict(stage) for stage in STAGES]
+    stages[1]["env_kwargs"] = {**stages[1]["env_kwargs"], "omega_scaled": ["foot_force"]}
     schedule = ScheduleCallback(
-        Schedule.from_config(STAGES), {"max_episode_steps": 40}, seed=0, verbose=0
+        Schedule.from_config(stages), {"max_episode_steps": 40}, seed=0, verbose=0
     )
     record = RecordAtRolloutStart()
     logged = Rows()
@@ -172,6 +175,9 @@ def test_stages_apply_at_their_sample_counts_in_every_env(vec_env_cls):
         stages = [row["schedule/stage"] for row in logged.rows if "schedule/stage" in row]
         assert stages == [0, 0, 1, 1, 2, 2, 2]
         assert logged.rows[-1]["schedule/foot_force_scale"] == 50.0
+        # A value no scalar can show is logged as text where each stage begins, once it is set.
+        texts = [row.get("schedule/omega_scaled") for row in logged.rows]
+        assert texts == [None, None, '["foot_force"]', None, '["foot_force"]', None, None]
     finally:
         venv.close()
 
