@@ -81,6 +81,17 @@ CassieMultiGait-v0:
         is unchanged
       env_kwargs:
         omega_scaled: [foot_force]
+    - from: 27_500_000
+      until: 31_500_000
+      why: >-
+        R_cmd back up, 0.5 -> 1.0 over 4M samples, now that the hop has formed (a flight in
+        96-97% of its cycles at 27.5M, 72-87% at 20.5M): under R_cmd 0.5 the speed errors grew
+        at every bar speed, walk's at 1.5 m/s from 0.19 (9.0M) to 0.28 (20.5M) and 0.39 m/s
+        (27.5M), run's at 2.0 m/s to 0.55, and the hop kept its 0.23 m/s drift under a zero
+        command. The single-gait hop took the same path (R_cmd 0.3 until its gait formed, then
+        1.0); a ramp, so the gait terms are not outweighed at once
+      env_kwargs:
+        weights: {cmd: 1.0, bipedal: 1.5}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
