@@ -71,6 +71,33 @@
           walked the same way at R_cmd 1.0 and began to hop once R_cmd was lowered
           (docs/training/hop.md). Run (no flight: a fast walk) and gallop (0.70) are
           short on the gait terms as well'
+      - env_kwargs:
+          omega_scaled:
+          - foot_force
+        from: 21250000
+        why: 'standing held still: omega ~ 0 switches the feet and the pelvis speed
+          off in the standing region (the Appendix), which leaves stillness to the
+          standing cost, and in training that cost is saturated (||a_t - a_{t-1}||
+          is about 2.6 under the exploration noise, so q_standing_cost = 0.99 whatever
+          the robot does). Standing''s training agreement stayed at 0.72-0.75 from
+          1.5M to 21M, and at 20.5M a commanded stand drifted at 0.10 m/s with each
+          foot down 91-94% of the time. From here the foot speed and the pelvis speed
+          keep their weight when standing (its command is zero); the force does not,
+          so the short swing of a standing gait asks no lift. Locomotion (omega ~
+          1) is unchanged'
+      - env_kwargs:
+          weights:
+            bipedal: 1.5
+            cmd: 1.0
+        from: 27500000
+        until: 31500000
+        why: 'R_cmd back up, 0.5 -> 1.0 over 4M samples, now that the hop has formed
+          (a flight in 96-97% of its cycles at 27.5M, 72-87% at 20.5M): under R_cmd
+          0.5 the speed errors grew at every bar speed, walk''s at 1.5 m/s from 0.19
+          (9.0M) to 0.28 (20.5M) and 0.39 m/s (27.5M), run''s at 2.0 m/s to 0.55,
+          and the hop kept its 0.23 m/s drift under a zero command. The single-gait
+          hop took the same path (R_cmd 0.3 until its gait formed, then 1.0); a ramp,
+          so the gait terms are not outweighed at once'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
