@@ -361,8 +361,8 @@ class ActorWorkerVecEnv(SubprocVecEnv):
                 max_trajectory_length,
                 os.getpid(),
             )
+            self._collecting = True  # from the first request on, a worker may owe a segment
             remote.send(("env_method", ("collect_segment", args, {})))
-            self._collecting = True
         segments = []
         for i, remote in enumerate(self.remotes):
             try:
