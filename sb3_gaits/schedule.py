@@ -295,11 +295,8 @@ class ScheduleCallback(BaseCallback):
             samples, self.base_env_kwargs, self._base_hyperparams
         )
         stage = self.schedule.stage_at(samples)
-        if stage != self._stage:
-            # What a scalar cannot show (a list of names, a string), as text, where a stage begins.
-            for key, value in _texts("", self._scheduled(env_kwargs)):
-                self.logger.record(f"schedule/{key}", value, exclude=("stdout", "log"))
-        if stage != self._stage and self.verbose and stage >= 0:
+        began = stage != self._stage
+        if began and self.verbose and stage >= 0:
             entry = self.schedule.stages[stage]
             print(
                 f"schedule: stage {stage} (from {entry.start:,}) in force at {samples:,} samples"
@@ -315,9 +312,17 @@ class ScheduleCallback(BaseCallback):
                 self.model._last_obs = self.training_env.reset()
                 self.model._last_episode_starts = np.ones(self.training_env.num_envs, dtype=bool)
             self._env_kwargs = env_kwargs
+        scheduled = self._scheduled(env_kwargs)
         self.logger.record("schedule/stage", stage)
-        for key, value in _numbers("", {**hyperparams, **self._scheduled(env_kwargs)}):
-            self.logger.record(f"schedule/{key}", value)
+        for key, value in _leaves("", {**hyperparams, **scheduled}):
+            if _number(value):
+                self.logger.record(f"schedule/{key}", float(value))
+        if began:
+            # What a scalar cannot show (a list of names, a string), as text, where a stage begins.
+            for key, value in _leaves("", scheduled):
+                if not _number(value):
+                    text = json.dumps(value)
+                    self.logger.record(f"schedule/{key}", text, exclude=("stdout", "log"))
 
     def _scheduled(self, env_kwargs: dict) -> dict:
         keys = {k for s in self.schedule.stages for k in s.env_kwargs}
@@ -347,17 +352,11 @@ def _set_model_value(model, key: str, value: Any) -> None:
         setattr(model, key, value)
 
 
-def _texts(prefix: str, values: dict):
+def _leaves(prefix: str, values: dict):
+    """(dotted key, value) of every value in ``values`` that is not a dict, nested dicts
+    flattened (``weights.cmd``)."""
     for key, value in sorted(values.items()):
         if isinstance(value, dict):
-            yield from _texts(f"{prefix}{key}.", value)
-        elif not _number(value):
-            yield f"{prefix}{key}", json.dumps(value)
-
-
-def _numbers(prefix: str, values: dict):
-    for key, value in sorted(values.items()):
-        if isinstance(value, dict):
-            yield from _numbers(f"{prefix}{key}.", value)
-        elif _number(value):
-            yield f"{prefix}{key}", float(value)
+            yield from _leaves(f"{prefix}{key}.", value)
+        else:
+            yield f"{prefix}{key}", value
