@@ -161,3 +161,18 @@ def test_the_training_monitor_logs_the_touchdown_match_against_the_commanded_cou
     )
     assert with_count["gait/touchdown_match"] == 1.0
     assert _fidelity_scalars(record, info, "gait/")["gait/touchdown_match"] == 0.0  # one each
+
+
+def test_the_training_monitor_logs_the_flight_share():
+    # A run on its schedule flies in every cycle (its swing is longer than half a cycle); the
+    # same schedule walked with a foot always down never does.
+    from sb3_gaits.callbacks import _fidelity_scalars
+
+    run = make_gait("run")
+    info = {"commanded_offset": run.phase_offset, "commanded_duty": run.duty_factor()}
+    on_schedule = synthetic_record(run, lambda s: s, lambda s: np.where(s, 300.0, 0.0))
+    assert _fidelity_scalars(on_schedule, info, "gait/")["gait/flight_share"] == 1.0
+    never_flying = synthetic_record(
+        run, lambda s: s | ~s.any(), lambda s: np.where(s, 300.0, 0.0)
+    )
+    assert _fidelity_scalars(never_flying, info, "")["flight_share"] == 0.0
