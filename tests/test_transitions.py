@@ -91,3 +91,21 @@ def test_drawn_sequences_fill_the_episode_without_repeating_a_gait():
     assert all(3.0 <= s.seconds <= 4.0 for s in sequence[:-1])
     assert all(a.gait != b.gait for a, b in zip(sequence[:-1], sequence[1:], strict=True))
     assert all(COMMAND_RANGES[s.gait][0] <= s.vx <= COMMAND_RANGES[s.gait][1] for s in sequence)
+
+
+def test_sequences_drawn_with_visit_counts_fill_every_cell_of_the_table():
+    from collections import Counter
+
+    import numpy as np
+
+    from sb3_gaits.envs.multi_gait import MULTI_GAIT_NAMES
+    from sb3_gaits.transitions import draw_sequence
+
+    rng, visits, seen = np.random.default_rng(3), Counter(), Counter()
+    for _ in range(20):
+        sequence = draw_sequence(rng, 20.0, (3.0, 4.0), visits)
+        assert all(a.gait != b.gait for a, b in zip(sequence[:-1], sequence[1:], strict=True))
+        seen.update((a.gait, b.gait) for a, b in zip(sequence[:-1], sequence[1:], strict=True))
+    assert seen == visits  # the counts are of the transitions the sequences hold
+    cells = [seen[(a, b)] for a in MULTI_GAIT_NAMES for b in MULTI_GAIT_NAMES if a != b]
+    assert min(cells) >= 4 and max(cells) - min(cells) <= 2, cells
