@@ -92,6 +92,19 @@ CassieMultiGait-v0:
         1.0); a ramp, so the gait terms are not outweighed at once
       env_kwargs:
         weights: {cmd: 1.0, bipedal: 1.5}
+    - from: 32_000_000
+      until: 36_000_000
+      why: >-
+        R_cmd 1.0 -> 2.0 over 4M samples: every moving gait ran slow at 31.5M, at about two
+        thirds of its command (walk 0.32 / 0.64 / 1.00 m/s under 0.5 / 1.0 / 1.5, gallop 0.37 /
+        0.67 under 0.5 / 1.0, run 1.18 / 1.45 under 1.5 / 2.0, hop 0.39 under 0.5), and held
+        that speed once up to it (walk under 1.0: 0.55 to 0.73 m/s from the second second on,
+        where the shipped walk agent holds 0.95 to 1.00 in its own env, same seeds). The training
+        walk's speed per commanded speed fell from 0.78 (12M) to 0.55 (31M), through stage 4's
+        ramp as well: at R_cmd 1.0 a slower gait still pays. The walk agent met its speed bar
+        with R_cmd 3.0 over E[R_bipedal] 0.4
+      env_kwargs:
+        weights: {cmd: 2.0, bipedal: 1.5}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
