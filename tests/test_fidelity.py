@@ -172,7 +172,5 @@ def test_the_training_monitor_logs_the_flight_share():
     info = {"commanded_offset": run.phase_offset, "commanded_duty": run.duty_factor()}
     on_schedule = synthetic_record(run, lambda s: s, lambda s: np.where(s, 300.0, 0.0))
     assert _fidelity_scalars(on_schedule, info, "gait/")["gait/flight_share"] == 1.0
-    never_flying = synthetic_record(
-        run, lambda s: s | ~s.any(), lambda s: np.where(s, 300.0, 0.0)
-    )
+    never_flying = synthetic_record(run, lambda s: s | ~s.any(), lambda s: np.where(s, 300.0, 0.0))
     assert _fidelity_scalars(never_flying, info, "")["flight_share"] == 0.0
