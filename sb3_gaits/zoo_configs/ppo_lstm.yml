@@ -105,6 +105,19 @@ CassieMultiGait-v0:
         with R_cmd 3.0 over E[R_bipedal] 0.4
       env_kwargs:
         weights: {cmd: 2.0, bipedal: 1.5}
+    - from: 36_250_000
+      why: >-
+        a third of the hop commands backwards (vx ~ U[-0.5, 1.0] for the hop family, U[0, 1.0]
+        before; offset_probs repeated, since a stage's multi_gait_kwargs replace the whole
+        dict): under a zero command the hop has drifted forward at 0.23 to 0.27 m/s since
+        20.5M, and R_cmd 2.0 did not move that (0.25 at 31.5M, 0.27 at 36.0M) while it brought
+        every other gait closer to its command (walk 0.41 / 0.83 / 1.23 m/s under 0.5 / 1.0 /
+        1.5 at 36.0M, 0.32 / 0.64 / 1.00 at 31.5M). The single-gait hop's drift came down
+        from 0.27 to 0.14 m/s the same way
+      env_kwargs:
+        multi_gait_kwargs:
+          offset_probs: [0.45, 0.35, 0.2]
+          forward_speeds: {hop: [-0.5, 1.0]}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
