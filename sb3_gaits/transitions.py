@@ -263,19 +263,19 @@ def draw_sequence(
 
     With ``visits`` (transition counts over earlier sequences, updated here) each next gait is
     drawn among those whose ``(from, to)`` cell has been visited least, and the first gait
-    among those left least often, so that episodes fill the 5 x 5 table evenly: uniform
-    draws leave a cell of it empty in about one run in twelve of 20 episodes (of 2,000 simulated
-    runs: 8%, against none with ``visits``, each cell then visited 4 to 6 times)."""
+    among those left least often, so that episodes fill the 5 x 5 table evenly: of 2,000
+    simulated runs of 20 episodes, uniform draws left a cell empty in 8%, these none (each
+    cell visited 4 to 6 times)."""
     names = list(MULTI_GAIT_NAMES)
 
-    def least(candidates: list[str], count) -> str:
-        fewest = min(count(g) for g in candidates)
-        return str(rng.choice([g for g in candidates if count(g) == fewest]))
+    def pick(candidates: list[str], count) -> str:
+        """Uniform among ``candidates``, or with ``visits`` among those counted least."""
+        if visits is not None:
+            fewest = min(count(g) for g in candidates)
+            candidates = [g for g in candidates if count(g) == fewest]
+        return str(rng.choice(candidates))
 
-    if visits is None:
-        gait = str(rng.choice(names))
-    else:
-        gait = least(names, lambda g: sum(visits[(g, t)] for t in names))
+    gait = pick(names, lambda g: sum(visits[(g, t)] for t in names))
     sequence: list[GaitSegment] = []
     elapsed = 0.0
     while elapsed < seconds:
@@ -284,11 +284,8 @@ def draw_sequence(
         sequence.append(GaitSegment(gait, vx, length))
         elapsed += length
         others = [g for g in names if g != gait]
-        if visits is None:
-            following = str(rng.choice(others))
-        else:
-            following = least(others, lambda g, source=gait: visits[(source, g)])
-        if elapsed < seconds and visits is not None:
+        following = pick(others, lambda g, source=gait: visits[(source, g)])
+        if visits is not None and elapsed < seconds:
             visits[(gait, following)] += 1
         gait = following
     return sequence
