@@ -98,6 +98,40 @@
           and the hop kept its 0.23 m/s drift under a zero command. The single-gait
           hop took the same path (R_cmd 0.3 until its gait formed, then 1.0); a ramp,
           so the gait terms are not outweighed at once'
+      - env_kwargs:
+          weights:
+            bipedal: 1.5
+            cmd: 2.0
+        from: 32000000
+        until: 36000000
+        why: 'R_cmd 1.0 -> 2.0 over 4M samples: every moving gait ran slow at 31.5M,
+          at about two thirds of its command (walk 0.32 / 0.64 / 1.00 m/s under 0.5
+          / 1.0 / 1.5, gallop 0.37 / 0.67 under 0.5 / 1.0, run 1.18 / 1.45 under 1.5
+          / 2.0, hop 0.39 under 0.5), and held that speed once up to it (walk under
+          1.0: 0.55 to 0.73 m/s from the second second on, where the shipped walk
+          agent holds 0.95 to 1.00 in its own env, same seeds). The training walk''s
+          speed per commanded speed fell from 0.78 (12M) to 0.55 (31M), through stage
+          4''s ramp as well: at R_cmd 1.0 a slower gait still pays. The walk agent
+          met its speed bar with R_cmd 3.0 over E[R_bipedal] 0.4'
+      - env_kwargs:
+          multi_gait_kwargs:
+            forward_speeds:
+              hop:
+              - -0.5
+              - 1.0
+            offset_probs:
+            - 0.45
+            - 0.35
+            - 0.2
+        from: 36250000
+        why: 'a third of the hop commands backwards (vx ~ U[-0.5, 1.0] for the hop
+          family, U[0, 1.0] before; offset_probs repeated, since a stage''s multi_gait_kwargs
+          replace the whole dict): under a zero command the hop has drifted forward
+          at 0.23 to 0.27 m/s since 20.5M, and R_cmd 2.0 did not move that (0.25 at
+          31.5M, 0.27 at 36.0M) while it brought every other gait closer to its command
+          (walk 0.41 / 0.83 / 1.23 m/s under 0.5 / 1.0 / 1.5 at 36.0M, 0.32 / 0.64
+          / 1.00 at 31.5M). The single-gait hop''s drift came down from 0.27 to 0.14
+          m/s the same way'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
