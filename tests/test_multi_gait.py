@@ -154,6 +154,49 @@ def test_bad_forward_speeds_are_refused(ranges, message):
 
 
 @needs_model
+def test_swing_ranges_move_a_familys_swings_and_keep_the_other_draws():
+    # A run asked for more flight: its swings move into (0.6, 0.75), every other draw (and
+    # which family each draw is) stays as it was.
+    plain = gym.make("CassieMultiGait-v0").get_wrapper_attr("sample_gait")
+    wider = gym.make(
+        "CassieMultiGait-v0", multi_gait_kwargs={"swing_ranges": {"run": (0.6, 0.75)}}
+    ).get_wrapper_attr("sample_gait")
+    rng_plain, rng_wider = np.random.default_rng(3), np.random.default_rng(3)
+    runs = []
+    for _ in range(400):
+        before, after = plain(rng_plain), wider(rng_wider)
+        family = gait_family(before)
+        assert gait_family(after) == family
+        assert np.array_equal(after.offsets, before.offsets) and after.period == before.period
+        if family == "run":
+            assert 0.6 <= after.swing_ratio <= 0.75
+            runs.append((before.swing_ratio, after.swing_ratio))
+        else:
+            assert after.swing_ratio == before.swing_ratio
+    assert len(runs) > 40
+    # The move is linear: the order of the swings, and their spread, carry over.
+    old, new = np.array(runs).T
+    assert np.all(np.diff(new[np.argsort(old)]) >= 0)
+    assert new.max() - new.min() > 0.12
+
+
+@needs_model
+@pytest.mark.parametrize(
+    ("ranges", "message"),
+    [
+        ({"stand": (0.0, 0.05)}, "takes ranges for walk, run, hop, gallop"),
+        ({"walk": (0.4, 0.55)}, r"swing_ranges\['walk'\] must be .* high < 0.5"),
+        ({"run": (0.45, 0.7)}, r"swing_ranges\['run'\] must be .* 0.5 <= low"),
+        ({"hop": (0.7, 0.6)}, r"swing_ranges\['hop'\] must be"),
+        ({"gallop": "long"}, r"swing_ranges\['gallop'\] must be"),
+    ],
+)
+def test_bad_swing_ranges_are_refused(ranges, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make("CassieMultiGait-v0", multi_gait_kwargs={"swing_ranges": ranges})
+
+
+@needs_model
 @pytest.mark.parametrize("name", MULTI_GAIT_NAMES)
 def test_a_fixed_gait_is_kept_through_every_step(name):
     env = gym.make(

@@ -72,6 +72,48 @@ def _forward_speeds(ranges: Mapping[str, tuple[float, float]]) -> dict[str, tupl
     return speeds
 
 
+#: The swing ratios each locomotion family may be given (``swing_ranges``), exclusive bounds:
+#: walk and run are told apart by the swing ratio alone (below 0.5: walk), so each keeps its
+#: side of 0.5; hop and gallop are told apart by their offsets.
+FAMILY_SWING_LIMITS = {
+    "walk": (STANDING_SWING, 0.5),
+    "run": (0.5, 1.0),
+    "hop": (STANDING_SWING, 1.0),
+    "gallop": (STANDING_SWING, 1.0),
+}
+
+
+def _swing_ranges(
+    swing_range: tuple[float, float], ranges: Mapping[str, tuple[float, float]]
+) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
+    """For each family of ``ranges``: the part of ``swing_range`` it is drawn from (walk below
+    0.5, run from 0.5) and the range it is moved to, or ``ValueError`` naming a family that
+    cannot take one or a range outside :data:`FAMILY_SWING_LIMITS`."""
+    low, high = swing_range
+    drawn = {"walk": (low, min(high, 0.5)), "run": (max(low, 0.5), high)}
+    mapped = {}
+    for family, value in ranges.items():
+        if family not in FAMILY_SWING_LIMITS:
+            raise ValueError(
+                f"swing_ranges takes ranges for {', '.join(FAMILY_SWING_LIMITS)} (standing has "
+                f"stand_swing_range), got {family!r}"
+            )
+        try:
+            new_low, new_high = (float(v) for v in value)
+        except (TypeError, ValueError):
+            new_low, new_high = math.nan, math.nan
+        lowest, highest = FAMILY_SWING_LIMITS[family]
+        # run may start at 0.5 itself (gait_family counts 0.5 as a run), the rest strictly.
+        low_ok = lowest <= new_low if family == "run" else lowest < new_low
+        if not (low_ok and new_low <= new_high < highest):
+            raise ValueError(
+                f"swing_ranges[{family!r}] must be (low, high) with {lowest:g} "
+                f"{'<=' if family == 'run' else '<'} low <= high < {highest:g}, got {value!r}"
+            )
+        mapped[family] = (drawn.get(family, swing_range), (new_low, new_high))
+    return mapped
+
+
 def gait_family(gait: GaitSpec, tolerance: float = 0.05) -> str:
     """Which of :data:`MULTI_GAIT_NAMES` a two-phase gait belongs to: standing below
     :data:`STANDING_SWING`, else by the feet's offset (0: hop, 0.5: walk with swing < 0.5, run
@@ -127,10 +169,12 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
 
     | parameter | distribution |
     | --- | --- |
-    | swing ratio | U(``stand_swing_range``) with ``stand_prob``, else U(``swing_range``) |
+    | swing ratio | U(``stand_swing_range``) with ``stand_prob``, else U(``swing_range``) (*) |
     | offsets | theta_left 0; theta_right 0, 0.5 or U(0, 0.5), by ``offset_probs`` |
     | period | U(``period_range``) s |
     | command | vx ~ U(``forward_speeds`` of :func:`gait_family`), vy as the inner env |
+
+    (*) then moved into the family's ``swing_ranges``, for a family that has one.
 
     The command is zero when standing and with the inner env's ``zero_command_prob``; an inner
     env built with a fixed ``command=`` keeps it.
@@ -158,6 +202,12 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     :param forward_speeds: commanded forward speed ranges (m/s, ``(low, high)``) of some of
         the families walk, run, hop and gallop, replacing theirs in
         :data:`FAMILY_FORWARD_SPEEDS` (e.g. ``{"hop": (-0.5, 1.0)}``, backwards as well).
+    :param swing_ranges: swing ratio ranges of some of the families walk, run, hop and gallop
+        (within :data:`FAMILY_SWING_LIMITS`). A swing drawn from ``swing_range`` that falls in
+        such a family is moved linearly from the family's part of ``swing_range`` (walk's
+        below 0.5, run's from 0.5 on, all of it for hop and gallop) into its range, so the
+        families keep their shares, the other families' draws stay number for number, and a
+        run asked for more flight is e.g. ``{"run": (0.6, 0.75)}``.
     :param offset_probs: probabilities of theta_right 0 (hop), 0.5 (walk, run) and U(0, 0.5)
         (gallop and the gaits between), summing to 1; None draws each a third of the time
         (the draws of earlier versions, number for number).
@@ -181,6 +231,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         period_range: tuple[float, float] = (0.6, 0.8),
         offset_probs: tuple[float, float, float] | None = None,
         forward_speeds: Mapping[str, tuple[float, float]] | None = None,
+        swing_ranges: Mapping[str, tuple[float, float]] | None = None,
         kappa: float = DEFAULT_KAPPA,
         random_start_phase: bool = True,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
@@ -206,6 +257,8 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
                 )
         self.offset_probs = offset_probs
         self.forward_speeds = _forward_speeds(forward_speeds or {})
+        self._swing_maps = _swing_ranges(swing_range, swing_ranges or {})
+        self.swing_ranges = {family: target for family, (_, target) in self._swing_maps.items()}
         self.fixed_gait = None if gait is None else multi_gait_spec(gait)
         self.swing_range = swing_range
         self.stand_swing_range = stand_swing_range
@@ -241,8 +294,21 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         kind = rng.integers(3) if self.offset_probs is None else rng.choice(3, p=self.offset_probs)
         theta_right = (0.0, 0.5, rng.uniform(0.0, 0.5))[kind]
         period = rng.uniform(*self.period_range)
-        return two_beat_gait(
+        gait = two_beat_gait(
             swing, 0.0, float(theta_right), kappa=self.kappa, period=period, name="sampled"
+        )
+        family = gait_family(gait)
+        if standing or family not in self._swing_maps:
+            return gait
+        (low, high), (new_low, new_high) = self._swing_maps[family]
+        share = (swing - low) / (high - low) if high > low else 0.0
+        return two_beat_gait(
+            new_low + share * (new_high - new_low),
+            0.0,
+            float(theta_right),
+            kappa=self.kappa,
+            period=period,
+            name="sampled",
         )
 
     def sample_command(self, rng: np.random.Generator, gait: GaitSpec) -> NDArray[np.float64]:
