@@ -118,6 +118,19 @@ CassieMultiGait-v0:
         multi_gait_kwargs:
           offset_probs: [0.45, 0.35, 0.2]
           forward_speeds: {hop: [-0.5, 1.0]}
+    - from: 38_750_000
+      why: >-
+        the run family's swing ratios U[0.55, 0.75] instead of U[0.5, 0.7] (flight in 10% to
+        50% of each cycle asked, 0 to 40% before; the run preset's 0.6 inside; stages 1 and 6
+        repeated): running faster did not bring the flight. At 31.5M the run had a flight in
+        29-34% of its cycles at 1.18 / 1.45 m/s, at 36.0M in 24-30% at 1.35 / 1.64 m/s, where
+        the bar asks 90%; its duty stayed at 0.50-0.51 against the 0.4 commanded, a stance
+        that begins early and ends late (Fig. 5 at 29.5M)
+      env_kwargs:
+        multi_gait_kwargs:
+          offset_probs: [0.45, 0.35, 0.2]
+          forward_speeds: {hop: [-0.5, 1.0]}
+          swing_ranges: {run: [0.55, 0.75]}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
