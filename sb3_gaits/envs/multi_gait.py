@@ -72,9 +72,9 @@ def _forward_speeds(ranges: Mapping[str, tuple[float, float]]) -> dict[str, tupl
     return speeds
 
 
-#: The swing ratios each locomotion family may be given (``swing_ranges``), exclusive bounds:
-#: walk and run are told apart by the swing ratio alone (below 0.5: walk), so each keeps its
-#: side of 0.5; hop and gallop are told apart by their offsets.
+#: The swing ratios each locomotion family may be given (``swing_ranges``), bounds exclusive
+#: but run's 0.5: walk and run are told apart by the swing ratio alone (below 0.5: walk), so
+#: each keeps its side of 0.5; hop and gallop are told apart by their offsets.
 FAMILY_SWING_LIMITS = {
     "walk": (STANDING_SWING, 0.5),
     "run": (0.5, 1.0),
