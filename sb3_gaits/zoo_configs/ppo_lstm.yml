@@ -131,6 +131,19 @@ CassieMultiGait-v0:
           offset_probs: [0.45, 0.35, 0.2]
           forward_speeds: {hop: [-0.5, 1.0]}
           swing_ranges: {run: [0.55, 0.75]}
+    - from: 42_500_000
+      why: >-
+        more gallop draws (offset_probs 0.4 / 0.3 / 0.3: the gallop family 0.13 -> 0.20 of the
+        drawn gaits, hop 0.40 -> 0.36, walk and run 0.32 -> 0.29; stages 6 and 7 repeated): the
+        gallop's offset has stayed at 0.59 to 0.62 against the preset's 0.75 in every
+        evaluation since 27.5M (0.62 / 0.61 at 42.0M), its left-foot agreement at 0.79-0.82
+        against 0.85, while its draws spread over offsets 0.05 to 0.45 of a cycle around the
+        preset's 0.25 and stage 1 had cut the family to 0.13 to give the hop more
+      env_kwargs:
+        multi_gait_kwargs:
+          offset_probs: [0.4, 0.3, 0.3]
+          forward_speeds: {hop: [-0.5, 1.0]}
+          swing_ranges: {run: [0.55, 0.75]}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
