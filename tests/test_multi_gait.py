@@ -174,9 +174,9 @@ def test_swing_ranges_move_a_familys_swings_and_keep_the_other_draws():
         else:
             assert after.swing_ratio == before.swing_ratio
     assert len(runs) > 40
-    # The move is linear: the order of the swings, and their spread, carry over.
+    # The move is linear, from the run's part of swing_range (0.5 to 0.7) onto (0.6, 0.75).
     old, new = np.array(runs).T
-    assert np.all(np.diff(new[np.argsort(old)]) >= 0)
+    np.testing.assert_allclose(new, 0.6 + (old - 0.5) / 0.2 * 0.15)
     assert new.max() - new.min() > 0.12
 
 
