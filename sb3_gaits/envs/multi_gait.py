@@ -48,21 +48,33 @@ FAMILY_FORWARD_SPEEDS = {
 }
 
 
-def _forward_speeds(ranges: Mapping[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
-    """:data:`FAMILY_FORWARD_SPEEDS` with ``ranges`` replacing some families' ranges, or
-    ``ValueError`` naming a family that cannot take one or a range that is not low <= high."""
-    moving = [name for name in FAMILY_FORWARD_SPEEDS if name != "stand"]
-    speeds = dict(FAMILY_FORWARD_SPEEDS)
+def _family_pairs(
+    option: str, ranges: Mapping[str, Any], families: Sequence[str], instead: str
+) -> list[tuple[str, Any, float, float]]:
+    """(family, value, low, high) for each entry of ``ranges`` (NaN for a value that is not a
+    pair of numbers), or ``ValueError`` naming a family not in ``families``."""
+    pairs = []
     for family, value in ranges.items():
-        if family not in moving:
+        if family not in families:
             raise ValueError(
-                f"forward_speeds takes ranges for {', '.join(moving)} (standing is commanded "
-                f"zero), got {family!r}"
+                f"{option} takes ranges for {', '.join(families)} ({instead}), got {family!r}"
             )
         try:
             low, high = (float(v) for v in value)
         except (TypeError, ValueError):
             low, high = math.nan, math.nan
+        pairs.append((family, value, low, high))
+    return pairs
+
+
+def _forward_speeds(ranges: Mapping[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+    """:data:`FAMILY_FORWARD_SPEEDS` with ``ranges`` replacing some families' ranges, or
+    ``ValueError`` naming a family that cannot take one or a range that is not low <= high."""
+    moving = [name for name in FAMILY_FORWARD_SPEEDS if name != "stand"]
+    speeds = dict(FAMILY_FORWARD_SPEEDS)
+    for family, value, low, high in _family_pairs(
+        "forward_speeds", ranges, moving, "standing is commanded zero"
+    ):
         if not (math.isfinite(low) and math.isfinite(high) and low <= high):
             raise ValueError(
                 f"forward_speeds[{family!r}] must be (low, high) in m/s with low <= high, "
@@ -92,16 +104,9 @@ def _swing_ranges(
     low, high = swing_range
     drawn = {"walk": (low, min(high, 0.5)), "run": (max(low, 0.5), high)}
     mapped = {}
-    for family, value in ranges.items():
-        if family not in FAMILY_SWING_LIMITS:
-            raise ValueError(
-                f"swing_ranges takes ranges for {', '.join(FAMILY_SWING_LIMITS)} (standing has "
-                f"stand_swing_range), got {family!r}"
-            )
-        try:
-            new_low, new_high = (float(v) for v in value)
-        except (TypeError, ValueError):
-            new_low, new_high = math.nan, math.nan
+    for family, value, new_low, new_high in _family_pairs(
+        "swing_ranges", ranges, list(FAMILY_SWING_LIMITS), "standing has stand_swing_range"
+    ):
         lowest, highest = FAMILY_SWING_LIMITS[family]
         # run may start at 0.5 itself (gait_family counts 0.5 as a run), the rest strictly.
         low_ok = lowest <= new_low if family == "run" else lowest < new_low
