@@ -132,6 +132,50 @@
           (walk 0.41 / 0.83 / 1.23 m/s under 0.5 / 1.0 / 1.5 at 36.0M, 0.32 / 0.64
           / 1.00 at 31.5M). The single-gait hop''s drift came down from 0.27 to 0.14
           m/s the same way'
+      - env_kwargs:
+          multi_gait_kwargs:
+            forward_speeds:
+              hop:
+              - -0.5
+              - 1.0
+            offset_probs:
+            - 0.45
+            - 0.35
+            - 0.2
+            swing_ranges:
+              run:
+              - 0.55
+              - 0.75
+        from: 38750000
+        why: 'the run family''s swing ratios U[0.55, 0.75] instead of U[0.5, 0.7]
+          (flight in 10% to 50% of each cycle asked, 0 to 40% before; the run preset''s
+          0.6 inside; stages 1 and 6 repeated): running faster did not bring the flight.
+          At 31.5M the run had a flight in 29-34% of its cycles at 1.18 / 1.45 m/s,
+          at 36.0M in 24-30% at 1.35 / 1.64 m/s, where the bar asks 90%; its duty
+          stayed at 0.50-0.51 against the 0.4 commanded, a stance that begins early
+          and ends late (Fig. 5 at 29.5M)'
+      - env_kwargs:
+          multi_gait_kwargs:
+            forward_speeds:
+              hop:
+              - -0.5
+              - 1.0
+            offset_probs:
+            - 0.4
+            - 0.3
+            - 0.3
+            swing_ranges:
+              run:
+              - 0.55
+              - 0.75
+        from: 42500000
+        why: 'more gallop draws (offset_probs 0.4 / 0.3 / 0.3: the gallop family 0.13
+          -> 0.20 of the drawn gaits, hop 0.40 -> 0.36, walk and run 0.32 -> 0.29;
+          stages 6 and 7 repeated): the gallop''s offset has stayed at 0.59 to 0.62
+          against the preset''s 0.75 in every evaluation since 27.5M (0.62 / 0.61
+          at 42.0M), its left-foot agreement at 0.79-0.82 against 0.85, while its
+          draws spread over offsets 0.05 to 0.45 of a cycle around the preset''s 0.25
+          and stage 1 had cut the family to 0.13 to give the hop more'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
