@@ -95,28 +95,30 @@ FAMILY_SWING_LIMITS = {
 }
 
 
-def _swing_ranges(
-    swing_range: tuple[float, float], ranges: Mapping[str, tuple[float, float]]
-) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
-    """For each family of ``ranges``: the part of ``swing_range`` it is drawn from (walk below
-    0.5, run from 0.5) and the range it is moved to, or ``ValueError`` naming a family that
-    cannot take one or a range outside :data:`FAMILY_SWING_LIMITS`."""
-    low, high = swing_range
-    drawn = {"walk": (low, min(high, 0.5)), "run": (max(low, 0.5), high)}
-    mapped = {}
-    for family, value, new_low, new_high in _family_pairs(
+def _swing_ranges(ranges: Mapping[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+    """``ranges`` as (low, high) floats, or ``ValueError`` naming a family that cannot take one
+    or a range outside :data:`FAMILY_SWING_LIMITS`."""
+    checked = {}
+    for family, value, low, high in _family_pairs(
         "swing_ranges", ranges, list(FAMILY_SWING_LIMITS), "standing has stand_swing_range"
     ):
         lowest, highest = FAMILY_SWING_LIMITS[family]
         # run may start at 0.5 itself (gait_family counts 0.5 as a run), the rest strictly.
-        low_ok = lowest <= new_low if family == "run" else lowest < new_low
-        if not (low_ok and new_low <= new_high < highest):
+        low_ok = lowest <= low if family == "run" else lowest < low
+        if not (low_ok and low <= high < highest):
             raise ValueError(
                 f"swing_ranges[{family!r}] must be (low, high) with {lowest:g} "
                 f"{'<=' if family == 'run' else '<'} low <= high < {highest:g}, got {value!r}"
             )
-        mapped[family] = (drawn.get(family, swing_range), (new_low, new_high))
-    return mapped
+        checked[family] = (low, high)
+    return checked
+
+
+def _drawn_swings(swing_range: tuple[float, float], family: str) -> tuple[float, float]:
+    """The part of ``swing_range`` a locomotion family's swings are drawn from: walk's below
+    0.5, run's from 0.5 on, all of it for hop and gallop."""
+    low, high = swing_range
+    return {"walk": (low, min(high, 0.5)), "run": (max(low, 0.5), high)}.get(family, swing_range)
 
 
 def gait_family(gait: GaitSpec, tolerance: float = 0.05) -> str:
@@ -262,8 +264,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
                 )
         self.offset_probs = offset_probs
         self.forward_speeds = _forward_speeds(forward_speeds or {})
-        self._swing_maps = _swing_ranges(swing_range, swing_ranges or {})
-        self.swing_ranges = {family: target for family, (_, target) in self._swing_maps.items()}
+        self.swing_ranges = _swing_ranges(swing_ranges or {})
         self.fixed_gait = None if gait is None else multi_gait_spec(gait)
         self.swing_range = swing_range
         self.stand_swing_range = stand_swing_range
@@ -299,22 +300,20 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         kind = rng.integers(3) if self.offset_probs is None else rng.choice(3, p=self.offset_probs)
         theta_right = (0.0, 0.5, rng.uniform(0.0, 0.5))[kind]
         period = rng.uniform(*self.period_range)
-        gait = two_beat_gait(
-            swing, 0.0, float(theta_right), kappa=self.kappa, period=period, name="sampled"
-        )
-        family = gait_family(gait)
-        if standing or family not in self._swing_maps:
-            return gait
-        (low, high), (new_low, new_high) = self._swing_maps[family]
+
+        def gait(swing: float) -> GaitSpec:
+            return two_beat_gait(
+                swing, 0.0, float(theta_right), kappa=self.kappa, period=period, name="sampled"
+            )
+
+        drawn = gait(swing)
+        family = gait_family(drawn)
+        if family not in self.swing_ranges:  # standing never is
+            return drawn
+        low, high = _drawn_swings(self.swing_range, family)
+        new_low, new_high = self.swing_ranges[family]
         share = (swing - low) / (high - low) if high > low else 0.0
-        return two_beat_gait(
-            new_low + share * (new_high - new_low),
-            0.0,
-            float(theta_right),
-            kappa=self.kappa,
-            period=period,
-            name="sampled",
-        )
+        return gait(new_low + share * (new_high - new_low))
 
     def sample_command(self, rng: np.random.Generator, gait: GaitSpec) -> NDArray[np.float64]:
         """A command for ``gait`` from its family's range (see the class docstring)."""
