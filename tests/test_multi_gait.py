@@ -197,6 +197,37 @@ def test_bad_swing_ranges_are_refused(ranges, message):
 
 
 @needs_model
+def test_gallop_offset_range_gathers_the_gallops_and_keeps_the_other_draws():
+    # The gallop's offset stayed 0.1-0.15 short of its preset's while its draws spread over
+    # 0 to 0.5 (docs/training/multi-gait.md): a recipe can draw them around 0.25 instead.
+    plain = gym.make("CassieMultiGait-v0").get_wrapper_attr("sample_gait")
+    near = gym.make(
+        "CassieMultiGait-v0", multi_gait_kwargs={"gallop_offset_range": (0.15, 0.35)}
+    ).get_wrapper_attr("sample_gait")
+    rng_plain, rng_near = np.random.default_rng(4), np.random.default_rng(4)
+    moved = []
+    for _ in range(400):
+        before, after = plain(rng_plain), near(rng_near)
+        assert after.swing_ratio == before.swing_ratio and after.period == before.period
+        if before.offsets[1] in (0.0, 0.5):  # hop, walk and run draws stay as they were
+            assert after.offsets[1] == before.offsets[1]
+        else:
+            assert gait_family(after) in ("gallop", "stand")
+            moved.append((before.offsets[1], after.offsets[1]))
+    assert len(moved) > 80
+    # The same random number, moved linearly from U(0, 0.5) onto U(0.15, 0.35).
+    old, new = np.array(moved).T
+    np.testing.assert_allclose(new, 0.15 + old / 0.5 * 0.2)
+
+
+@needs_model
+@pytest.mark.parametrize("bad", [(0.3, 0.2), (-0.1, 0.3), (0.2, 0.6), "wide", (0.1,)])
+def test_bad_gallop_offset_ranges_are_refused(bad):
+    with pytest.raises(ValueError, match=r"gallop_offset_range must be \(low, high\) with 0 <="):
+        gym.make("CassieMultiGait-v0", multi_gait_kwargs={"gallop_offset_range": bad})
+
+
+@needs_model
 @pytest.mark.parametrize("name", MULTI_GAIT_NAMES)
 def test_a_fixed_gait_is_kept_through_every_step(name):
     env = gym.make(

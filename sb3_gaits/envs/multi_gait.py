@@ -48,6 +48,16 @@ FAMILY_FORWARD_SPEEDS = {
 }
 
 
+def _as_pair(value: Any) -> tuple[float, float]:
+    """``value`` as two floats, or (NaN, NaN) if it is not a pair of numbers (so that every
+    range check fails on it)."""
+    try:
+        low, high = (float(v) for v in value)
+    except (TypeError, ValueError):
+        return math.nan, math.nan
+    return low, high
+
+
 def _family_pairs(
     option: str, ranges: Mapping[str, Any], families: Sequence[str], instead: str
 ) -> list[tuple[str, Any, float, float]]:
@@ -59,11 +69,7 @@ def _family_pairs(
             raise ValueError(
                 f"{option} takes ranges for {', '.join(families)} ({instead}), got {family!r}"
             )
-        try:
-            low, high = (float(v) for v in value)
-        except (TypeError, ValueError):
-            low, high = math.nan, math.nan
-        pairs.append((family, value, low, high))
+        pairs.append((family, value, *_as_pair(value)))
     return pairs
 
 
@@ -177,11 +183,12 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     | parameter | distribution |
     | --- | --- |
     | swing ratio | U(``stand_swing_range``) with ``stand_prob``, else U(``swing_range``) (*) |
-    | offsets | theta_left 0; theta_right 0, 0.5 or U(0, 0.5), by ``offset_probs`` |
+    | offsets | theta_left 0; theta_right 0, 0.5 or U(``gallop_offset_range``) (**) |
     | period | U(``period_range``) s |
     | command | vx ~ U(``forward_speeds`` of :func:`gait_family`), vy as the inner env |
 
     (*) then moved into the family's ``swing_ranges``, for a family that has one.
+    (**) by ``offset_probs``.
 
     The command is zero when standing and with the inner env's ``zero_command_prob``; an inner
     env built with a fixed ``command=`` keeps it.
@@ -215,9 +222,13 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         below 0.5, run's from 0.5 on, all of it for hop and gallop) into its range, so the
         families keep their shares, the other families' draws stay number for number, and a
         run asked for more flight is e.g. ``{"run": (0.6, 0.75)}``.
-    :param offset_probs: probabilities of theta_right 0 (hop), 0.5 (walk, run) and U(0, 0.5)
-        (gallop and the gaits between), summing to 1; None draws each a third of the time
-        (the draws of earlier versions, number for number).
+    :param offset_probs: probabilities of theta_right 0 (hop), 0.5 (walk, run) and
+        U(``gallop_offset_range``) (gallop and the gaits between), summing to 1; None draws
+        each a third of the time (the draws of earlier versions, number for number).
+    :param gallop_offset_range: theta_right of the third offset kind, U(low, high) with
+        0 <= low <= high <= 0.5 (a draw within 0.05 of 0 or 0.5 counts as a hop, walk or
+        run); e.g. ``(0.15, 0.35)`` gathers the gallops around the preset's 0.25. The same
+        random numbers are used whatever the range.
     :param kappa: Von Mises concentration.
     :param random_start_phase: start each episode at a random cycle time.
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
@@ -237,6 +248,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         switch_prob: float = 1.0 / 200.0,
         period_range: tuple[float, float] = (0.6, 0.8),
         offset_probs: tuple[float, float, float] | None = None,
+        gallop_offset_range: tuple[float, float] = (0.0, 0.5),
         forward_speeds: Mapping[str, tuple[float, float]] | None = None,
         swing_ranges: Mapping[str, tuple[float, float]] | None = None,
         kappa: float = DEFAULT_KAPPA,
@@ -255,6 +267,13 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
                     f"{name} must be (low, high) with {lowest:g} < low <= high < {highest:g}, "
                     f"got {(low, high)}"
                 )
+        low, high = _as_pair(gallop_offset_range)
+        if not 0.0 <= low <= high <= 0.5:
+            raise ValueError(
+                "gallop_offset_range must be (low, high) with 0 <= low <= high <= 0.5 "
+                f"(theta_right, cycles), got {gallop_offset_range!r}"
+            )
+        self.gallop_offset_range = (low, high)
         if offset_probs is not None:
             offset_probs = tuple(float(p) for p in offset_probs)
             if len(offset_probs) != 3 or min(offset_probs) < 0 or abs(sum(offset_probs) - 1) > 1e-6:
@@ -298,7 +317,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         standing = rng.random() < self.stand_prob
         swing = rng.uniform(*(self.stand_swing_range if standing else self.swing_range))
         kind = rng.integers(3) if self.offset_probs is None else rng.choice(3, p=self.offset_probs)
-        theta_right = (0.0, 0.5, rng.uniform(0.0, 0.5))[kind]
+        theta_right = (0.0, 0.5, rng.uniform(*self.gallop_offset_range))[kind]
         period = rng.uniform(*self.period_range)
 
         def gait(swing: float) -> GaitSpec:
