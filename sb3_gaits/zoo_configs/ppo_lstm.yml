@@ -144,6 +144,25 @@ CassieMultiGait-v0:
           offset_probs: [0.4, 0.3, 0.3]
           forward_speeds: {hop: [-0.5, 1.0]}
           swing_ranges: {run: [0.55, 0.75]}
+    - from: 48_250_000
+      why: >-
+        the gallop's draws gathered around its preset (offsets U[0.15, 0.35] instead of U[0,
+        0.5], swings U[0.4, 0.6] instead of U[0.35, 0.7]; a quarter of them within 0.05 of
+        both the preset's offset and swing, 7% before; the family 0.20 -> 0.25 of the drawn
+        gaits, since the draws near 0 and 0.5 that counted as hops, walks and runs are gone:
+        hop 0.36 -> 0.34, run 0.16 -> 0.15, walk 0.12 -> 0.11, over 20,000 draws; stages 6 to 8
+        repeated): stage 8's
+        larger share left the offset where it was (0.61 / 0.61 at 48.0M against 0.75, 0.59 to
+        0.62 since 27.5M), and the policy does follow the offset it is given, short of it by
+        the most at the preset: at 46.0M theta_right 0.15 / 0.25 / 0.35 was galloped at
+        0.23-0.26 / 0.38-0.40 / 0.42-0.43 (2 episodes each at 0.5 and 1.0 m/s). The right foot's
+        duty, 0.61 against 0.5 at 0.5 m/s, fails as well
+      env_kwargs:
+        multi_gait_kwargs:
+          offset_probs: [0.4, 0.3, 0.3]
+          forward_speeds: {hop: [-0.5, 1.0]}
+          swing_ranges: {run: [0.55, 0.75], gallop: [0.4, 0.6]}
+          gallop_offset_range: [0.15, 0.35]
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
