@@ -62,6 +62,9 @@ def test_the_drawn_ranges_hold_every_preset_and_its_bar_speeds():
         swing_range = wrapper.stand_swing_range if name == "stand" else wrapper.swing_range
         assert swing_range[0] <= spec.swing_ratio <= swing_range[1], name
         assert wrapper.period_range[0] <= spec.period <= wrapper.period_range[1], name
+        if name == "gallop":
+            low, high = wrapper.gallop_offset_range
+            assert low <= spec.offsets[1] <= high
         low, high = FAMILY_FORWARD_SPEEDS[name]
         bar_speeds = get_bar(name).speeds if name in ("walk", "hop") else ()
         assert all(low <= v <= high for v in bar_speeds), name
