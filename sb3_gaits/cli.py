@@ -68,9 +68,11 @@ def _transitions(args: argparse.Namespace) -> int:
     from sb3_gaits.transitions import run_transitions
 
     def progress(episode, stretches):
-        falls = sum(s.fell for s in stretches)
+        falls = [s.describe_fall() for s in stretches if s.fell]
+        where = f" ({'; '.join(falls)})" if falls else ""
         _progress(
-            f"episode {episode + 1}/{args.episodes}: {len(stretches)} switches, {falls} falls"
+            f"episode {episode + 1}/{args.episodes}: {len(stretches)} switches, "
+            f"{len(falls)} falls{where}"
         )
 
     try:

@@ -57,6 +57,11 @@ class Stretch:
         keep = t >= self.start + settle_after
         return float(a[keep].mean()) if keep.any() else float("nan")
 
+    def describe_fall(self) -> str:
+        """Where this stretch fell, e.g. ``hop -> run, 2.30 s after the switch``."""
+        after = (self.times[-1] if self.times else self.start) - self.start
+        return f"{self.source} -> {self.target}, {after:.2f} s after the switch"
+
     def settling_time(self, threshold: float, cycle_steps: int) -> float:
         a = np.asarray(self.agreement)
         if len(a) < cycle_steps:
@@ -152,7 +157,8 @@ class TransitionResult:
         return self.falls() == 0 and bool(np.isfinite(agreement) and agreement >= self.threshold)
 
     def text(self) -> str:
-        """The two 5 x 5 tables (agreement, settling time in s) and the verdict."""
+        """The two 5 x 5 tables (agreement, settling time in s), where each fall happened, and
+        the verdict."""
         table = self.table()
         lines = []
         for key, title, fmt in (
@@ -169,6 +175,7 @@ class TransitionResult:
                     cells.append((fmt.format(value) if np.isfinite(value) else "-").rjust(9))
                 lines.append(source.ljust(10) + "".join(cells))
             lines.append("")
+        lines += [f"fell: {s.describe_fall()}" for s in self.stretches if s.fell]
         lines.append(
             f"{len(self.stretches)} transitions, {self.falls()} falls, mean agreement "
             f"{self.mean_agreement():.3f}: bar {'met' if self.met() else 'NOT met'}"

@@ -921,6 +921,7 @@ def test_transitions_command_measures_every_switch(trained, capsys, tmp_path):
     assert (tmp_path / "diagram.png").stat().st_size > 1000
     assert code == (0 if out["bar_met"] else 1)
     assert "episode 2/2" in captured.err
+    assert captured.err.count("s after the switch") == out["falls"]  # each fall is located
     assert out["transitions"] >= 2
     cells = [cell for row in out["table"].values() for cell in row.values()]
     assert sum(c["count"] for c in cells) == out["transitions"]

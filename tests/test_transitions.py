@@ -42,6 +42,8 @@ def test_table_and_bar():
     assert table["hop"]["run"]["falls"] == 1
     assert result.falls() == 1 and not result.met()
     assert "3 transitions, 1 falls" in result.text()
+    # The fall is named by its transition and its time after the switch (80 steps: 2.00 s).
+    assert "fell: hop -> run, 2.00 s after the switch" in result.text().splitlines()
 
 
 def test_the_gait_diagram_labels_each_gait_and_marks_each_switch():
