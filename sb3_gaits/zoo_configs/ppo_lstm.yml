@@ -162,6 +162,21 @@ CassieMultiGait-v0:
           forward_speeds: {hop: [-0.5, 1.0]}
           swing_ranges: {run: [0.55, 0.75], gallop: [0.4, 0.6]}
           gallop_offset_range: [0.15, 0.35]
+    - from: 52_500_000
+      until: 54_500_000
+      why: >-
+        the swing-force scale ramped 100 N -> 150 N (q_frc = 1 - exp(-(|f| / scale)^2)), so a
+        swing foot under load pays in proportion to its load: the run, the hop and the gallop
+        keep their feet down too long (duty 0.48-0.50 against the run's 0.4 at 51.0M, the
+        hop's 0.55-0.64 against 0.5, the gallop's right foot 0.59-0.61 against 0.5; the run's
+        flight in 60% / 20% of cycles at 1.5 / 2.0 m/s, 2 episodes each; lift-off 0.05-0.12 of
+        a cycle late in Fig. 5 at 48.0M), and that cost is paid at loads where the kernel is
+        flat: at 51.0M 78% of the run's swing-force cost (54% of the hop's) came from the 9%
+        of its commanded-swing steps with a foot over 150 N, where a 100 N scale charges 0.89
+        to 1.0 whatever the load. At 150 N unloading 200 N to 150 N saves 0.20 (0.09 at 100
+        N); a 36 N walking swing foot's cost falls from 0.12 to 0.06
+      env_kwargs:
+        foot_force_scale: 150.0
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
