@@ -176,6 +176,55 @@
           at 42.0M), its left-foot agreement at 0.79-0.82 against 0.85, while its
           draws spread over offsets 0.05 to 0.45 of a cycle around the preset''s 0.25
           and stage 1 had cut the family to 0.13 to give the hop more'
+      - env_kwargs:
+          multi_gait_kwargs:
+            forward_speeds:
+              hop:
+              - -0.5
+              - 1.0
+            gallop_offset_range:
+            - 0.15
+            - 0.35
+            offset_probs:
+            - 0.4
+            - 0.3
+            - 0.3
+            swing_ranges:
+              gallop:
+              - 0.4
+              - 0.6
+              run:
+              - 0.55
+              - 0.75
+        from: 48250000
+        why: 'the gallop''s draws gathered around its preset (offsets U[0.15, 0.35]
+          instead of U[0, 0.5], swings U[0.4, 0.6] instead of U[0.35, 0.7]; a quarter
+          of them within 0.05 of both the preset''s offset and swing, 7% before; the
+          family 0.20 -> 0.25 of the drawn gaits, since the draws near 0 and 0.5 that
+          counted as hops, walks and runs are gone: hop 0.36 -> 0.34, run 0.16 ->
+          0.15, walk 0.12 -> 0.11, over 20,000 draws; stages 6 to 8 repeated): stage
+          8''s larger share left the offset where it was (0.61 / 0.61 at 48.0M against
+          0.75, 0.59 to 0.62 since 27.5M), and the policy does follow the offset it
+          is given, short of it by the most at the preset: at 46.0M theta_right 0.15
+          / 0.25 / 0.35 was galloped at 0.23-0.26 / 0.38-0.40 / 0.42-0.43 (2 episodes
+          each at 0.5 and 1.0 m/s). The right foot''s duty, 0.61 against 0.5 at 0.5
+          m/s, fails as well'
+      - env_kwargs:
+          foot_force_scale: 150.0
+        from: 52500000
+        until: 54500000
+        why: 'the swing-force scale ramped 100 N -> 150 N (q_frc = 1 - exp(-(|f| /
+          scale)^2)), so a swing foot under load pays in proportion to its load: the
+          run, the hop and the gallop keep their feet down too long (duty 0.48-0.50
+          against the run''s 0.4 at 51.0M, the hop''s 0.55-0.64 against 0.5, the gallop''s
+          right foot 0.59-0.61 against 0.5; the run''s flight in 60% / 20% of cycles
+          at 1.5 / 2.0 m/s, 2 episodes each; lift-off 0.05-0.12 of a cycle late in
+          Fig. 5 at 48.0M), and that cost is paid at loads where the kernel is flat:
+          at 51.0M 78% of the run''s swing-force cost (54% of the hop''s) came from
+          the 9% of its commanded-swing steps with a foot over 150 N, where a 100
+          N scale charges 0.89 to 1.0 whatever the load. At 150 N unloading 200 N
+          to 150 N saves 0.20 (0.09 at 100 N); a 36 N walking swing foot''s cost falls
+          from 0.12 to 0.06'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
