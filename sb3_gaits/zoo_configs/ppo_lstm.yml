@@ -152,8 +152,8 @@ CassieMultiGait-v0:
         gaits, since the draws near 0 and 0.5 that counted as hops, walks and runs are gone:
         hop 0.36 -> 0.34, run 0.16 -> 0.15, walk 0.12 -> 0.11, over 20,000 draws; stages 6 to 8
         repeated): stage 8's larger share left the offset where it was (0.61 / 0.61 at 48.0M
-        against 0.75, 0.59 to 0.62 since 27.5M), and the policy does follow the offset it is given, short of it by
-        the most at the preset: at 46.0M theta_right 0.15 / 0.25 / 0.35 was galloped at
+        against 0.75, 0.59 to 0.62 since 27.5M), and the policy does follow the offset it is
+        given, short of it by the most at the preset: at 46.0M theta_right 0.15 / 0.25 / 0.35 was galloped at
         0.23-0.26 / 0.38-0.40 / 0.42-0.43 (2 episodes each at 0.5 and 1.0 m/s). The right foot's
         duty, 0.61 against 0.5 at 0.5 m/s, fails as well
       env_kwargs:
