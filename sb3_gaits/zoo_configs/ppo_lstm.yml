@@ -187,9 +187,9 @@ CassieMultiGait-v0:
         flight in 83% / 65% of cycles, 48% / 31% at 48.0M). Per second from rest at 57.25M (3
         episodes per speed) most of the error is the start: the walk under 1.5 m/s reaches
         1.23-1.43 m/s in its second second and holds within 0.09-0.12 of the command from the
-        third, the shipped walk agent (R_cmd 3.0) 1.50-1.58 and 0.05-0.07; the run under 2.0 m/s averages
-        0.48-0.61 m/s in its first second (error 1.39-1.52 there, 0.14-0.15 of the 10-s mean)
-        and holds within 0.08-0.14 from the fourth
+        third, the shipped walk agent (R_cmd 3.0) 1.50-1.58 and 0.05-0.07; the run under 2.0
+        m/s averages 0.48-0.61 m/s in its first second (error 1.39-1.52 there, 0.14-0.15 of
+        the 10-s mean) and holds within 0.08-0.14 from the fourth
       env_kwargs:
         weights: {cmd: 3.0, bipedal: 1.5}
 CassieStand-v0: *paper
