@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3071841559
+    - 3384946657
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieMultiGait-v0_1/rl_model_57750000_steps.zip
+    - training_runs/multi/rl_model_60500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
