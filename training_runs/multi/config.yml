@@ -234,7 +234,7 @@
         why: 'R_cmd ramped 2.0 -> 3.0 (E[R_bipedal] 1.5 kept), the walk agent''s own
           R_cmd: the speed errors have stood still for 15M samples under R_cmd 2.0
           (walk at 1.5 m/s 0.218 / 0.220 / 0.207 / 0.220 at 42.0M / 45.75M / 48.0M
-          / 57.25M against the bar''s 0.2; the run 0.22 / 0.29 at 1.5 / 2.0 m/s at
+          / 57.25M against the bar''s 0.15; the run 0.22 / 0.29 at 1.5 / 2.0 m/s at
           57.25M), while stage 10 moved the feet (the run''s flight in 83% / 65% of
           cycles, 48% / 31% at 48.0M). Per second from rest at 57.25M (3 episodes
           per speed) most of the error is the start: the walk under 1.5 m/s reaches
