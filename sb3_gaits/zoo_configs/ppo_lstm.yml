@@ -194,14 +194,14 @@ CassieMultiGait-v0:
         weights: {cmd: 3.0, bipedal: 1.5}
     - from: 66_500_000
       why: >-
-        learning rate 1e-4 -> 5e-5, the rate both shipped agents met their bars at (the walk's
-        last stage, the hop's from 20M): from 63.5M to 66.5M the contact agreement fell while
-        the speeds held (5 episodes per speed): the walk at 1.5 m/s 0.895 / 0.877 -> 0.888 /
-        0.852 (error 0.189 -> 0.186), the gallop's left foot at 1.0 m/s 0.852 -> 0.820, the
-        hop under a zero command 0.830 / 0.815 -> 0.768 / 0.771 (drift 0.152 -> 0.100); in
-        training, in 1.5M bins from 57M to 66.5M, the agreement drifted down (all 0.842 ->
-        0.833, walk 0.884 -> 0.867, run 0.834 -> 0.814) or stood still (hop 0.73-0.75,
-        gallop 0.83-0.84)
+        learning rate 1e-4 -> 5e-5, the rate of both shipped agents' last stages (the walk met
+        its bar there, the hop came to 15 of 16 criteria from 20M on at it): from 63.5M to 66.5M
+        the contact agreement fell while the speeds held (5 episodes per speed): the walk at 1.5
+        m/s 0.895 / 0.877 -> 0.888 / 0.852 (error 0.189 -> 0.186), the gallop's left foot at 1.0
+        m/s 0.852 -> 0.820, the hop under a zero command 0.830 / 0.815 -> 0.768 / 0.771 (drift
+        0.152 -> 0.100); in training, in 1.5M bins from 57M to 66.5M, the agreement drifted down
+        (all 0.842 -> 0.833, walk 0.884 -> 0.867, run 0.834 -> 0.814) or stood still (hop
+        0.73-0.75, gallop 0.83-0.84)
       hyperparams: {learning_rate: 5.0e-5}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
