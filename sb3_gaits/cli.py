@@ -64,6 +64,16 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _transition_pair(text: str) -> tuple[str, str]:
+    """``--only FROM:TO`` as a checked (from, to) pair."""
+    from sb3_gaits.transitions import check_pairs
+
+    try:
+        return check_pairs([tuple(text.split(":"))])[0]
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"{text!r}: {err} (write FROM:TO)") from None
+
+
 def _transitions(args: argparse.Namespace) -> int:
     from sb3_gaits.transitions import run_transitions
 
@@ -83,6 +93,7 @@ def _transitions(args: argparse.Namespace) -> int:
             switch_every=tuple(args.switch_every),
             seed=args.seed,
             env_kwargs=args.env_kwargs,
+            only=args.only,
             progress=progress,
         )
     except ValueError as err:
@@ -331,6 +342,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="seconds between two switches, drawn in [LOW, HIGH] (default: 3 4)",
     )
     trans.add_argument("--seed", type=int, default=0, help="first episode's seed (default: 0)")
+    trans.add_argument(
+        "--only",
+        type=_transition_pair,
+        action="append",
+        metavar="FROM:TO",
+        help="measure this transition alone (repeatable, e.g. --only walk:stand --only "
+        "run:stand): each episode is then one of them in turn, FROM for 3 to 4 s (--switch-every)"
+        " and TO to the episode's end; use a shorter --seconds, e.g. 8",
+    )
     trans.add_argument("--json", action="store_true", help="print the table as JSON")
     trans.add_argument(
         "--diagram", help="write the first episode's gait diagram (contacts under the schedule)"

@@ -15,6 +15,10 @@ transition ``from -> to``; of it are measured:
 - **falls**: whether the episode ended in a fall during the stretch.
 
 The bar: no falls, and a mean agreement >= ``threshold`` (0.85) over all stretches.
+
+To look at a few transitions alone (say every fall was into standing), ``only`` names them:
+each episode is then one of them in turn, its source gait for U(``switch_every``) seconds and
+its target to the episode's end, and the same criteria are applied to those stretches.
 """
 
 from __future__ import annotations
@@ -121,13 +125,14 @@ class Timeline:
 @dataclass
 class TransitionResult:
     """Every stretch of every episode, and the 5 x 5 summary; ``timelines`` holds every
-    episode step by step."""
+    episode step by step, ``only`` the transitions measured alone (None: all of them)."""
 
     stretches: list[Stretch]
     settle_after: float
     threshold: float
     cycle_steps: dict[str, int]
     timelines: list[Timeline] = field(default_factory=list)
+    only: tuple[tuple[str, str], ...] | None = None
 
     def table(self) -> dict[str, dict[str, dict[str, float]]]:
         """``table[from][to]`` = {"agreement", "settling_time", "count", "falls"}."""
@@ -176,9 +181,10 @@ class TransitionResult:
                 lines.append(source.ljust(10) + "".join(cells))
             lines.append("")
         lines += [f"fell: {s.describe_fall()}" for s in self.stretches if s.fell]
+        judged = "bar" if self.only is None else f"the bar's criteria on {_pair_names(self.only)}"
         lines.append(
             f"{len(self.stretches)} transitions, {self.falls()} falls, mean agreement "
-            f"{self.mean_agreement():.3f}: bar {'met' if self.met() else 'NOT met'}"
+            f"{self.mean_agreement():.3f}: {judged} {'met' if self.met() else 'NOT met'}"
         )
         return "\n".join(lines)
 
@@ -190,9 +196,32 @@ class TransitionResult:
                 "falls": self.falls(),
                 "mean_agreement": self.mean_agreement(),
                 "bar_met": self.met(),
+                "only": None if self.only is None else [list(pair) for pair in self.only],
             },
             indent=2,
         )
+
+
+def _pair_names(pairs: Sequence[tuple[str, str]]) -> str:
+    return ", ".join(f"{source} -> {target}" for source, target in pairs)
+
+
+def check_pairs(pairs: Sequence[Sequence[str]]) -> tuple[tuple[str, str], ...]:
+    """``pairs`` as ``(from, to)`` tuples of two different gaits of
+    :data:`~sb3_gaits.envs.multi_gait.MULTI_GAIT_NAMES`; a ValueError naming the bad pair and
+    the gaits otherwise."""
+    out = []
+    for pair in pairs:
+        pair = tuple(pair)
+        if len(pair) != 2 or not all(g in MULTI_GAIT_NAMES for g in pair) or pair[0] == pair[1]:
+            raise ValueError(
+                f"a transition is two different gaits (from, to) of {', '.join(MULTI_GAIT_NAMES)}"
+                f", got {pair!r}"
+            )
+        out.append((str(pair[0]), str(pair[1])))
+    if not out:
+        raise ValueError("only= names no transition; give at least one (from, to) pair")
+    return tuple(out)
 
 
 def _nanmean(values: Sequence[float]) -> float:
@@ -209,6 +238,7 @@ def run_transitions(
     threshold: float = 0.85,
     seed: int = 0,
     env_kwargs: dict | None = None,
+    only: Sequence[Sequence[str]] | None = None,
     progress=None,
 ) -> TransitionResult:
     """Run the transition episodes of a multi-gait ``agent`` (see the module docstring).
@@ -222,6 +252,8 @@ def run_transitions(
     :param threshold: agreement of the bar, and the level the settling time waits for.
     :param seed: seed of the first episode (each episode adds one) and of the gait order.
     :param env_kwargs: env keywords replacing the agent's own (``{"physics_dt": "1kHz"}``).
+    :param only: ``(from, to)`` transitions to measure alone, one per episode in turn (see
+        the module docstring); None measures every transition.
     :param progress: called with each finished episode's index and stretches, if given.
     """
     from sb3_gaits.run_folder import find_vecnormalize, resolve_agent
@@ -232,6 +264,13 @@ def run_transitions(
             "episodes must be >= 1, seconds > 0 and switch_every a range 0 < low <= high, got "
             f"{episodes}, {seconds}, {switch_every}"
         )
+    if only is not None:
+        only = check_pairs(only)
+        if seconds <= switch_every[1]:
+            raise ValueError(
+                f"with only=, seconds ({seconds:g}) must exceed switch_every's high "
+                f"({switch_every[1]:g}), so that the target gait has time after the switch"
+            )
     # Any agent with the multi-gait env's spaces runs in it (a walk agent does, for instance).
     agent, env_id = resolve_agent(agent, ENV_ID)
     model = load_model(agent, "agent")
@@ -242,7 +281,10 @@ def run_transitions(
     timelines: list[Timeline] = []
     policy_rate = 40.0
     for episode in range(episodes):
-        sequence = draw_sequence(rng, seconds, switch_every, visits)
+        if only is None:
+            sequence = draw_sequence(rng, seconds, switch_every, visits)
+        else:
+            sequence = draw_pair_sequence(rng, only[episode % len(only)], seconds, switch_every)
         env = make_sequence_env(agent, env_id, sequence, stats, env_kwargs)
         policy_rate = float(env.get_attr("metadata")[0]["render_fps"])
         timeline = run_gait_sequence(model, env, sequence, seed + episode)
@@ -255,7 +297,7 @@ def run_transitions(
     cycle_steps = {
         g: max(1, round(multi_gait_spec(g).period * policy_rate)) for g in MULTI_GAIT_NAMES
     }
-    return TransitionResult(stretches, settle_after, threshold, cycle_steps, timelines)
+    return TransitionResult(stretches, settle_after, threshold, cycle_steps, timelines, only)
 
 
 def draw_sequence(
@@ -296,6 +338,23 @@ def draw_sequence(
             visits[(gait, following)] += 1
         gait = following
     return sequence
+
+
+def draw_pair_sequence(
+    rng: np.random.Generator,
+    pair: tuple[str, str],
+    seconds: float,
+    switch_every: tuple[float, float],
+) -> list[GaitSegment]:
+    """The sequence of one transition ``pair``: its source gait for U(``switch_every``)
+    seconds, then its target to ``seconds``, each with a forward command drawn from
+    :data:`COMMAND_RANGES`."""
+    source, target = pair
+    length = min(float(rng.uniform(*switch_every)), seconds)
+    return [
+        GaitSegment(source, float(rng.uniform(*COMMAND_RANGES[source])), length),
+        GaitSegment(target, float(rng.uniform(*COMMAND_RANGES[target])), seconds - length),
+    ]
 
 
 def make_sequence_env(

@@ -928,6 +928,15 @@ def test_transitions_command_measures_every_switch(trained, capsys, tmp_path):
     assert all(source != target for source, row in out["table"].items() for target in row)
     assert cli_main(["transitions", str(run), "--episodes", "0"]) == 2
     assert "episodes must be >= 1" in capsys.readouterr().err
+    only = ["--only", "walk:stand", "--only", "hop:run", "--json"]
+    args = ["--episodes", "2", "--seconds", "1.0", "--switch-every", "0.3", "0.4"]
+    cli_main(["transitions", str(run / "rl_model_256_steps.zip"), *args, *only])
+    out = json.loads(capsys.readouterr().out)
+    assert out["only"] == [["walk", "stand"], ["hop", "run"]]
+    measured = {(source, target) for source, row in out["table"].items() for target in row}
+    assert measured <= {("walk", "stand"), ("hop", "run")}  # the episodes hold these alone
+    assert cli_main(["transitions", str(run), "--only", "walk:stand", "--seconds", "3"]) == 2
+    assert "seconds (3) must exceed switch_every's high (4)" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -935,6 +944,7 @@ def test_transitions_command_measures_every_switch(trained, capsys, tmp_path):
     [
         (["train", "--gait", "skipping"], "unknown gait 'skipping'; valid gaits are gallop, hop"),
         (["enjoy", "--gait", "skipping"], "unknown gait 'skipping'"),
+        (["transitions", "a.zip", "--only", "walk:skip"], "'walk:skip': a transition is two"),
         (["train", "--env", "CassieFoo-v0"], "unknown env 'CassieFoo-v0'; the sb3-gaits envs"),
         (["enjoy", "--env", "CassieFoo-v0"], "unknown env 'CassieFoo-v0'"),
         (["train", "--gait", "hop", "-i", "nope/rl_model_5_steps.zip"], "no such checkpoint"),

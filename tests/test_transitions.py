@@ -111,3 +111,40 @@ def test_sequences_drawn_with_visit_counts_fill_every_cell_of_the_table():
     assert seen == visits  # the counts are of the transitions the sequences hold
     cells = [seen[(a, b)] for a in MULTI_GAIT_NAMES for b in MULTI_GAIT_NAMES if a != b]
     assert min(cells) >= 4 and max(cells) - min(cells) <= 2, cells
+
+
+def test_a_pair_sequence_is_its_source_then_its_target_to_the_end():
+    import numpy as np
+
+    from sb3_gaits.transitions import COMMAND_RANGES, draw_pair_sequence
+
+    source, target = draw_pair_sequence(np.random.default_rng(0), ("run", "stand"), 8.0, (3.0, 4.0))
+    assert (source.gait, target.gait) == ("run", "stand")
+    assert 3.0 <= source.seconds <= 4.0
+    assert source.seconds + target.seconds == pytest.approx(8.0)
+    assert COMMAND_RANGES["run"][0] <= source.vx <= COMMAND_RANGES["run"][1]
+    assert target.vx == 0.0
+
+
+@pytest.mark.parametrize("pair", [("walk", "walk"), ("walk", "skip"), ("walk",), ("a", "b", "c")])
+def test_a_transition_must_be_two_different_multi_gait_names(pair):
+    from sb3_gaits.transitions import check_pairs
+
+    assert check_pairs([("walk", "stand"), ("hop", "run")]) == (("walk", "stand"), ("hop", "run"))
+    with pytest.raises(ValueError, match="two different gaits .* of stand, walk, run, hop, gallop"):
+        check_pairs([("hop", "run"), pair])
+    with pytest.raises(ValueError, match="names no transition"):
+        check_pairs([])
+
+
+def test_a_selection_is_judged_by_the_bars_criteria_and_says_so():
+    result = TransitionResult(
+        [stretch("walk", "stand", [1.0] * 80)],
+        settle_after=1.0,
+        threshold=0.85,
+        cycle_steps={"stand": 32},
+        only=(("walk", "stand"),),
+    )
+    assert result.met()
+    assert result.text().endswith("the bar's criteria on walk -> stand met")
+    assert '"only": [\n    [\n      "walk",' in result.to_json()
