@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 775501515
+    - 1314883060
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - training_runs/multi/rl_model_63500000_steps.zip
+    - training_runs/multi/rl_model_66500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

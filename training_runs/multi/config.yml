@@ -243,6 +243,18 @@
           the run under 2.0 m/s averages 0.48-0.61 m/s in its first second (error
           1.39-1.52 there, 0.14-0.15 of the 10-s mean) and holds within 0.08-0.14
           from the fourth'
+      - from: 66500000
+        hyperparams:
+          learning_rate: 5.0e-05
+        why: 'learning rate 1e-4 -> 5e-5, the rate of both shipped agents'' last stages
+          (the walk met its bar there, the hop came to 15 of 16 criteria from 20M
+          on at it): from 63.5M to 66.5M the contact agreement fell while the speeds
+          held (5 episodes per speed): the walk at 1.5 m/s 0.895 / 0.877 -> 0.888
+          / 0.852 (error 0.189 -> 0.186), the gallop''s left foot at 1.0 m/s 0.852
+          -> 0.820, the hop under a zero command 0.830 / 0.815 -> 0.768 / 0.771 (drift
+          0.152 -> 0.100); in training, in 1.5M bins from 57M to 66.5M, the agreement
+          drifted down (all 0.842 -> 0.833, walk 0.884 -> 0.867, run 0.834 -> 0.814)
+          or stood still (hop 0.73-0.75, gallop 0.83-0.84)'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
