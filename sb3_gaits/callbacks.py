@@ -21,9 +21,9 @@ class GaitMonitorCallback(BaseCallback):
     - ``gait/contact_agreement``, ``gait/duty_factor_error``, ``gait/duty_factor_left``,
       ``gait/duty_factor_right``, ``gait/phase_offset_error``, ``gait/vx_error``,
       ``gait/forward_speed``, ``gait/commanded_forward_speed``, ``gait/force_in_swing``,
-      ``gait/force_in_stance``, ``gait/flight_share``: gait fidelity (:mod:`sb3_gaits.fidelity`)
-      of the training episodes (the per-foot duty factors show a lopsided gait that the mean
-      hides);
+      ``gait/force_in_stance``, ``gait/flight_share``, ``gait/pelvis_height``: gait fidelity
+      (:mod:`sb3_gaits.fidelity`) of the training episodes (the per-foot duty factors show a
+      lopsided gait that the mean hides);
     - ``gait/samples_per_second``: environment samples per wall-clock second over the last
       rollout and update;
     - with a multi-gait env (``info["gait_family"]``), ``gait/<family>/<metric>`` for each
@@ -152,6 +152,8 @@ FIDELITY_SCALARS = (
     "force_in_stance",
     # The run and hop bars' criterion: the share of whole cycles with both feet off the ground.
     "flight_share",
+    # The posture: a gait that meets its schedule in a crouch shows here, not in the agreement.
+    "pelvis_height",
 )
 
 

@@ -48,6 +48,7 @@ TABLE_COLUMNS = [
     ("touchdowns_right", "TD/cyc R", "{:.2f}"),
     ("force_in_swing", "F swing N", "{:.0f}"),
     ("force_in_stance", "F stance N", "{:.0f}"),
+    ("pelvis_height", "height m", "{:.2f}"),
 ]
 #: Shown when ``evaluate_agent(..., mirror=True)`` measured it.
 MIRROR_COLUMN = ("mirror_error", "mirror err", "{:.4f}")

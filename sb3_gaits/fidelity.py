@@ -8,6 +8,9 @@ From per-step records of cycle time, measured foot contact and the commanded sch
 - **forward speed**: the mean pelvis vx, next to the mean commanded vx (their difference
   shows whether a robot that misses its speed moves at all, which ``vx_error`` alone does not);
 - **horizontal speed**: the mean of |(vx, vy)| of the pelvis (how still a standing robot is);
+- **pelvis height**: the mean height of the pelvis above the ground below it, m (the posture:
+  how deep a gait crouches; Cassie's neutral pose holds it at about 1.0 m, the fall height is
+  0.55 m);
 - **left-right phase offset**: when the right foot touches down relative to the left, in
   cycles, against the commanded (theta_left - theta_right) mod 1: each foot's touchdown cycle
   times are averaged on the circle and subtracted;
@@ -72,6 +75,7 @@ class GaitRecord:
     velocity: list[tuple[float, float]] = field(default_factory=list)
     command: list[tuple[float, float]] = field(default_factory=list)
     foot_force: list[tuple[float, float]] = field(default_factory=list)
+    pelvis_height: list[float] = field(default_factory=list)
     fell: bool = False
 
     def add(self, info: dict) -> None:
@@ -86,6 +90,7 @@ class GaitRecord:
         self.command.append(tuple(np.asarray(step.command, dtype=float)[:2].tolist()))
         left, right = np.asarray(step.foot_force, dtype=float).tolist()
         self.foot_force.append((math.hypot(*left), math.hypot(*right)))
+        self.pelvis_height.append(float(step.pelvis_height))
         self.fell = self.fell or bool(info.get("fell") or info.get("physics_error"))
 
     def __len__(self) -> int:
@@ -133,6 +138,7 @@ def gait_fidelity(
         "forward_speed": float(np.mean(velocity[:, 0])),
         "horizontal_speed": float(np.mean(np.hypot(velocity[:, 0], velocity[:, 1]))),
         "commanded_forward_speed": float(np.mean(command[:, 0])),
+        "pelvis_height": float(np.mean(record.pelvis_height)),
         "contact_agreement_left": float(agreement[0]),
         "contact_agreement_right": float(agreement[1]),
         "duty_factor_left": float(duty[0]),

@@ -59,6 +59,7 @@ def test_train_writes_the_zoo_layout_and_tensorboard(trained):
         "gait/contact_agreement",
         "gait/force_in_swing",
         "gait/force_in_stance",
+        "gait/pelvis_height",
         "gait/samples_per_second",
         "train/std",
     ):
@@ -241,6 +242,9 @@ def test_evaluate_numbers_match_the_recorded_contacts(trained, tmp_path):
     assert row["fall_rate"] == pytest.approx(np.mean(falls))
     velocity = np.concatenate([np.array(r.velocity)[:, 0] for r in records])
     assert np.isfinite(velocity).all()
+    # Episodes from rest start at the neutral pose's height and end above the fall height.
+    heights = [np.mean(r.pelvis_height) for r in records]
+    assert row["pelvis_height"] == pytest.approx(np.mean(heights)) and 0.55 < heights[0] < 1.1
     assert row["commanded_offset"] == 0.5 and row["commanded_duty"] == pytest.approx(0.6)
     # And through the command line, as JSON, with the figure.
     figure = tmp_path / "fig5.png"

@@ -741,6 +741,22 @@ def test_reset_options_set_the_episode_conditions_and_reject_unknown_ones():
         env.reset(options={"payload": -5.0})
 
 
+def test_the_pelvis_height_is_measured_above_the_ground_below_it():
+    env = gym.make("CassieWalk-v0", physics_dt="1kHz")
+    cassie = env.unwrapped
+    _, info = env.reset(seed=0, options={"floor_tilt": (0.0, 0.1)})
+    qpos = cassie.data.qpos
+    below = cassie.randomizer.floor_height_below(qpos[0], qpos[1])
+    assert info["step_record"].pelvis_height == pytest.approx(qpos[2] - below)
+    # 3 m ahead the floor lies 3 tan(0.1) = 0.30 m lower: 0.45 m up in the world is 0.75 m
+    # above it, standing; at the floor's pivot the same 0.45 m is below the fall height.
+    qpos[0:3] = (3.0, 0.0, 0.45)
+    assert cassie.pelvis_height() == pytest.approx(0.45 + 3.0 * np.tan(0.1))
+    assert not cassie._has_fallen()
+    qpos[0] = 0.0
+    assert cassie.pelvis_height() == pytest.approx(0.45) and cassie._has_fallen()
+
+
 def test_reset_takes_the_episodes_command_and_refuses_a_bad_one():
     env = gym.make("CassieWalk-v0", moving_start_prob=1.0)
     layout = env.unwrapped.observation_layout

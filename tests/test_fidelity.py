@@ -9,10 +9,13 @@ from sb3_gaits.fidelity import GaitRecord, gait_fidelity
 from sb3_gaits.rewards import make_gait
 
 
-def synthetic_record(gait, contact_of, force_of, steps=400, dt=0.025, vx=1.0, commanded_vx=None):
+def synthetic_record(
+    gait, contact_of, force_of, steps=400, dt=0.025, vx=1.0, commanded_vx=None, height_of=None
+):
     """An episode of ``gait`` where ``contact_of(stance)`` and ``force_of(stance)`` give the
     measured contact and force norm of both feet from the commanded stance; the pelvis moves
-    at ``vx`` under a command of ``commanded_vx`` (default: ``vx``)."""
+    at ``vx`` under a command of ``commanded_vx`` (default: ``vx``), at ``height_of(step)``
+    above the ground (default 1.0 m)."""
     commanded_vx = vx if commanded_vx is None else commanded_vx
     record = GaitRecord()
     for step in range(steps):
@@ -29,6 +32,7 @@ def synthetic_record(gait, contact_of, force_of, steps=400, dt=0.025, vx=1.0, co
                     pelvis_velocity=np.array([vx, 0.0, 0.0]),
                     command=np.array([commanded_vx, 0.0]),
                     foot_force=force,
+                    pelvis_height=1.0 if height_of is None else height_of(step),
                 ),
                 "fell": False,
             }
@@ -67,6 +71,18 @@ def test_stepping_in_place_shows_in_forward_speed():
     )
     mb = gait_fidelity(back, walk.phase_offset, walk.duty_factor())
     assert mb["vx_error"] == 1.5 and mb["forward_speed"] == -0.5
+
+
+def test_a_crouched_gait_shows_in_the_pelvis_height_not_in_the_agreement():
+    walk = make_gait("walk")
+    on_schedule = (lambda s: s, lambda s: np.where(s, 160.0, 0.0))
+    upright = gait_fidelity(synthetic_record(walk, *on_schedule), 0.5, walk.duty_factor())
+    # Sinking from 1.0 m to 0.6 m over the episode: the mean is the midpoint.
+    sinking = synthetic_record(walk, *on_schedule, steps=401, height_of=lambda t: 1.0 - 0.001 * t)
+    crouched = gait_fidelity(sinking, 0.5, walk.duty_factor())
+    assert upright["pelvis_height"] == 1.0
+    assert crouched["pelvis_height"] == pytest.approx(0.8)
+    assert crouched["contact_agreement_left"] == upright["contact_agreement_left"] == 1.0
 
 
 def test_standing_through_a_walk_schedule_shows_in_agreement_and_load():
@@ -130,7 +146,10 @@ def metrics_of_touchdowns(gait, contact_of, steps=400, dt=0.025):
                 "foot_contact": contact,
                 "expected_stance": stance,
                 "step_record": SimpleNamespace(
-                    pelvis_velocity=np.zeros(3), command=np.zeros(2), foot_force=np.zeros((2, 3))
+                    pelvis_velocity=np.zeros(3),
+                    command=np.zeros(2),
+                    foot_force=np.zeros((2, 3)),
+                    pelvis_height=1.0,
                 ),
             }
         )
@@ -151,7 +170,10 @@ def test_the_training_monitor_logs_the_touchdown_match_against_the_commanded_cou
                 "foot_contact": stance,
                 "expected_stance": stance,
                 "step_record": SimpleNamespace(
-                    pelvis_velocity=np.zeros(3), command=np.zeros(2), foot_force=np.zeros((2, 3))
+                    pelvis_velocity=np.zeros(3),
+                    command=np.zeros(2),
+                    foot_force=np.zeros((2, 3)),
+                    pelvis_height=1.0,
                 ),
             }
         )

@@ -64,6 +64,7 @@ def test_step_records_travel_field_by_field_and_come_back_as_records():
             previous_action=np.zeros(10),
             command=np.array([t, 0.0]),
             dt=0.025 + t,
+            pelvis_height=1.0 - 0.01 * t,
         )
 
     infos = [{"step_record": record(t), "fell": False} for t in range(5)]
@@ -72,6 +73,6 @@ def test_step_records_travel_field_by_field_and_come_back_as_records():
     for t, restored in enumerate(packed.unpack()):
         back = restored["step_record"]
         assert isinstance(back, StepRecord) and back.foot_position is None
-        assert back.dt == 0.025 + t
+        assert back.dt == 0.025 + t and back.pelvis_height == 1.0 - 0.01 * t
         np.testing.assert_array_equal(back.foot_force, infos[t]["step_record"].foot_force)
         np.testing.assert_array_equal(back.command, [t, 0.0])

@@ -248,7 +248,9 @@ class CassieEnv(gym.Env):
     the step), the motor torques, the action and the previous one, the command, ``dt`` (the
     simulated seconds of the step, also ``env.unwrapped.dt`` as in Gymnasium's MuJoCo envs:
     ``frame_skip`` physics steps, the policy rate being jittered per episode under
-    randomization) and, with ``measure_foot_position``, the feet relative to the pelvis.
+    randomization), the pelvis's height above the ground below it (:meth:`pelvis_height`, what
+    the fall height is measured on) and, with ``measure_foot_position``, the feet relative to
+    the pelvis.
 
     ## Test conditions
 
@@ -650,12 +652,17 @@ class CassieEnv(gym.Env):
         obs[-2:] = self.command
         return obs
 
+    def pelvis_height(self) -> float:
+        """Height of the pelvis above the ground below it, m: what the fall height is measured
+        on (the pelvis's world height is not: a tilted floor lies lower far from its pivot)."""
+        px, py, pz = self.data.qpos[0:3].tolist()
+        return pz - self.ground_height_below(px, py)
+
     def _has_fallen(self) -> bool:
-        d = self.data
-        px, py, pz, w, x, y, z = d.qpos[0:7].tolist()
-        height = pz - self.ground_height_below(px, py)
+        w, x, y, z = self.data.qpos[3:7].tolist()
         cos_tilt = 1.0 - 2.0 * (x * x + y * y)  # pelvis z axis . world z
-        return bool(height < self.min_pelvis_height or cos_tilt < math.cos(self.max_tilt))
+        too_low = self.pelvis_height() < self.min_pelvis_height
+        return bool(too_low or cos_tilt < math.cos(self.max_tilt))
 
     def ground_height_below(self, x: float, y: float) -> float:
         """Height of the ground at (x, y): the terrain's, else the (tilted) floor's."""
@@ -705,6 +712,7 @@ class CassieEnv(gym.Env):
             previous_action=previous_action.copy(),
             command=self.command.copy(),
             dt=dt,
+            pelvis_height=self.pelvis_height(),
             foot_position=self._foot_positions() if self.measure_foot_position else None,
         )
         return {"step_record": record, "fell": fell, "physics_error": physics_error}

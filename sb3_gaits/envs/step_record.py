@@ -26,6 +26,8 @@ class StepRecord:
     :ivar action: the step's action (after checking), and ``previous_action`` the one before.
     :ivar command: (2,) the commanded (vx, vy), m/s.
     :ivar dt: the simulated seconds of the step.
+    :ivar pelvis_height: the pelvis's height above the ground below it, m (the fall height's
+        measure).
     :ivar foot_position: (2, 3) each foot relative to the pelvis in the heading frame, m (only
         with ``CassieEnv(measure_foot_position=True)``, else None).
     """
@@ -42,6 +44,7 @@ class StepRecord:
     previous_action: NDArray[np.float64]
     command: NDArray[np.float64]
     dt: float
+    pelvis_height: float
     foot_position: NDArray[np.float64] | None = None
 
     def __eq__(self, other: object) -> bool:
