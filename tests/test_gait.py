@@ -27,6 +27,17 @@ def test_table_matches_exact(name):
     assert gait.expected_coefficients(0.3).shape == (2, 2)
 
 
+@pytest.mark.parametrize("name", sorted(GAITS))
+def test_table_samples_are_the_exact_coefficients(name):
+    from sb3_gaits.rewards.gait import TABLE_SIZE
+
+    gait = GAITS[name]
+    grid = np.arange(TABLE_SIZE + 1) / TABLE_SIZE
+    np.testing.assert_allclose(
+        gait.coefficient_table, gait.exact_expected_coefficients(grid), rtol=0, atol=1e-12
+    )
+
+
 def test_table_accurate_at_high_kappa():
     gait = two_beat_gait(0.4, 0.0, 0.5, kappa=100.0)
     phi = np.random.default_rng(2).uniform(0, 1, 4000)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from sb3_gaits.rewards import expected_indicator, lifted_vonmises_cdf
+from sb3_gaits.rewards import expected_indicator, expected_indicator_grid, lifted_vonmises_cdf
 
 PHI = np.linspace(0.0, 1.0, 501)
 # (start, end): an ordinary phase, one starting at 0, one ending at 1, and phases wrapping past 1
@@ -106,3 +106,50 @@ def test_bad_phase_boundaries():
         expected_indicator(0.5, 0.0, 1.5, 25.0)
     with pytest.raises(ValueError, match="finite"):
         expected_indicator(0.5, float("nan"), 0.5, 25.0)
+
+
+def lifted_cdf_by_quadrature(x: float, kappa: float) -> float:
+    """The lifted Von Mises CDF from its density, for checks beyond scipy's CDF (which
+    switches to a normal approximation from kappa = 50 on, about 1e-6 off)."""
+    from scipy.integrate import quad
+    from scipy.special import i0e
+
+    turns = np.floor((x + np.pi) / (2 * np.pi))
+    wrapped = x - 2 * np.pi * turns
+    density = lambda t: np.exp(kappa * (np.cos(t) - 1.0)) / (2 * np.pi * i0e(kappa))  # noqa: E731
+    # The density peaks sharply at 0 for a large kappa: split the integral there.
+    if wrapped <= 0.0:
+        return turns + quad(density, -np.pi, wrapped, epsabs=1e-15, limit=200)[0]
+    below = quad(density, -np.pi, 0.0, epsabs=1e-15, limit=200)[0]
+    return turns + below + quad(density, 0.0, wrapped, epsabs=1e-15, limit=200)[0]
+
+
+@pytest.mark.parametrize("kappa", [0.5, 4.0, 25.0, 49.0, 1e6])
+def test_the_grid_is_the_weighted_sum_of_indicators(kappa):
+    starts, ends = zip(*PHASES, strict=True)
+    weights = np.random.default_rng(3).normal(size=(len(PHASES), 3))
+    grid = expected_indicator_grid(starts, ends, weights, kappa, 1024)
+    phi = np.arange(1025) / 1024
+    summed = np.stack([expected_indicator(phi, a, b, kappa) for a, b in PHASES], -1) @ weights
+    assert grid.shape == (1025, 3)
+    # 1e6 needs more sine terms than the grid holds: it falls back to the CDF itself.
+    np.testing.assert_allclose(grid, summed, rtol=0, atol=1e-11)
+
+
+@pytest.mark.parametrize("kappa", [25.0, 100.0, 400.0])
+def test_the_grid_is_exact_where_scipy_approximates(kappa):
+    start, end = 0.8, 1.3
+    grid = expected_indicator_grid([start], [end], [[1.0]], kappa, 4096)[:, 0]
+    # Inside the phase, on both of its edges and outside it.
+    for k in (0, 48, 1024, 1232, 3200, 3264, 4080):
+        phi = k / 4096
+        exact = lifted_cdf_by_quadrature(2 * np.pi * (phi - start), kappa)
+        exact -= lifted_cdf_by_quadrature(2 * np.pi * (phi - end), kappa)
+        assert grid[k] == pytest.approx(exact, abs=1e-11)
+
+
+def test_the_grid_checks_its_phases_and_kappa():
+    with pytest.raises(ValueError, match="length"):
+        expected_indicator_grid([0.0], [1.5], [[1.0]], 25.0, 64)
+    with pytest.raises(ValueError, match="kappa"):
+        expected_indicator_grid([0.0], [0.5], [[1.0]], 0.0, 64)

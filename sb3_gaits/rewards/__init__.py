@@ -25,7 +25,11 @@ from sb3_gaits.rewards.gait import (
     symmetric_gait,
     two_beat_gait,
 )
-from sb3_gaits.rewards.indicator import expected_indicator, lifted_vonmises_cdf
+from sb3_gaits.rewards.indicator import (
+    expected_indicator,
+    expected_indicator_grid,
+    lifted_vonmises_cdf,
+)
 from sb3_gaits.rewards.terms import (
     OMEGA_SCALED_TERMS,
     check_omega_scaled,
@@ -59,6 +63,7 @@ __all__ = [
     "check_omega_scaled",
     "compose_reward",
     "expected_indicator",
+    "expected_indicator_grid",
     "lifted_vonmises_cdf",
     "make_gait",
     "multi_gait_reward",

@@ -23,7 +23,12 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from sb3_gaits.rewards.indicator import check_kappa, expected_indicator, lift_phase
+from sb3_gaits.rewards.indicator import (
+    check_kappa,
+    expected_indicator,
+    expected_indicator_grid,
+    lift_phase,
+)
 
 FOOT_NAMES = ("left", "right")
 QUANTITY_NAMES = ("force", "speed")
@@ -196,13 +201,20 @@ class GaitSpec:
 
     @cached_property
     def coefficient_table(self) -> NDArray[np.float64]:
-        """(TABLE_SIZE + 1, 2, 2) samples of the exact coefficients on [0, 1], built once."""
-        return self.exact_expected_coefficients(np.arange(TABLE_SIZE + 1) / TABLE_SIZE)
-
-    @cached_property
-    def _coefficient_rows(self) -> list[list[float]]:
-        """The table as Python lists of 4 floats, for the scalar lookup."""
-        return self.coefficient_table.reshape(TABLE_SIZE + 1, 4).tolist()
+        """(TABLE_SIZE + 1, 2, 2) samples of the exact coefficients on [0, 1], built once per
+        gait by one inverse FFT (:func:`~sb3_gaits.rewards.indicator.expected_indicator_grid`):
+        a multi-gait env builds one for every gait it draws."""
+        starts, ends, weights = [], [], []
+        for foot, (seq, theta) in enumerate(zip(self.phases, self.offsets, strict=True)):
+            for p in seq:
+                # The foot's phase at phi + theta is the phase shifted back by theta at phi.
+                starts.append(p.start - theta)
+                ends.append(p.end - theta)
+                weight = np.zeros((2, 2))
+                weight[foot] = p.force_coef, p.speed_coef
+                weights.append(weight.ravel())
+        grid = expected_indicator_grid(starts, ends, weights, self.kappa, TABLE_SIZE)
+        return grid.reshape(TABLE_SIZE + 1, 2, 2)
 
     def expected_coefficients(self, phi: ArrayLike) -> NDArray[np.float64]:
         """E[C_frc], E[C_spd] of both feet at cycle time ``phi``, shape (..., 2, 2).
@@ -214,8 +226,7 @@ class GaitSpec:
             position = (phi % 1.0) * TABLE_SIZE
             index = min(int(position), TABLE_SIZE - 1)
             frac = position - index
-            rows = self._coefficient_rows
-            a, b = rows[index], rows[index + 1]
+            a, b = self.coefficient_table[index : index + 2].reshape(2, 4).tolist()
             return np.array([x + (y - x) * frac for x, y in zip(a, b, strict=True)]).reshape(2, 2)
         table = self.coefficient_table
         position = np.mod(np.asarray(phi, dtype=np.float64), 1.0) * TABLE_SIZE
