@@ -29,8 +29,8 @@ kappa = 50 and a normal approximation from there on, about 1e-6 off).
 :func:`expected_indicator_grid` samples a weighted sum of phases on a grid of one cycle, the
 lookup table the gaits interpolate each step, from F's sine series (Fourier coefficients
 I_n(kappa) / I_0(kappa)) with one inverse FFT: exact to rounding at every kappa it takes, and
-about a hundred times faster, which counts where an env draws a new gait several times an
-episode.
+about 25 times faster for a gait's table (BENCHMARKS.md), which counts where an env draws a
+new gait several times an episode.
 """
 
 from __future__ import annotations
@@ -130,12 +130,12 @@ def expected_indicator_grid(
     expected indicators (:func:`expected_indicator`) on a grid of one cycle, shape
     (size + 1, m) for ``weights`` of shape (n_phases, m).
 
-    The same numbers as summing :func:`expected_indicator` (to rounding), a hundred times
-    faster: with F's sine series, E[I(phi)] = (b - a) + sum_n c_n (sin 2 pi n (phi - a) -
-    sin 2 pi n (phi - b)), so the whole grid is one inverse FFT of the phases' summed
-    coefficients (the series is cut where its terms drop below 1e-18; a kappa too large for
-    ``size / 2`` terms falls back to the CDF itself). A multi-gait env builds a grid for every
-    gait it draws, several times an episode.
+    The same numbers as summing :func:`expected_indicator` (to rounding), and faster: with
+    F's sine series, E[I(phi)] = (b - a) + sum_n c_n (sin 2 pi n (phi - a) - sin 2 pi n
+    (phi - b)), so the whole grid is one inverse FFT of the phases' summed coefficients (the
+    series is cut where its terms drop below 1e-18; a kappa too large for ``size / 2`` terms
+    falls back to the CDF itself). A multi-gait env builds a grid for every gait it draws,
+    several times an episode.
 
     :param starts: nominal phase starts, cycle units (any real; an end <= start wraps).
     :param ends: nominal phase ends, cycle units.
@@ -150,7 +150,7 @@ def expected_indicator_grid(
     if series is None:
         phi = np.arange(size + 1) / size
         indicators = [expected_indicator(phi, a, b, kappa) for a, b in lifted]
-        return np.stack(indicators, axis=-1) @ weights if len(lifted) else np.zeros((size + 1, 0))
+        return np.stack(indicators, axis=-1) @ weights
     n = np.arange(1, len(series) + 1)
     # sin(2 pi n (phi - a)) = Im(exp(2 pi i n phi) exp(-2 pi i n a)): per sum and term n, the
     # phases' weighted exp(-2 pi i n a) - exp(-2 pi i n b), then one inverse FFT over phi.
