@@ -65,11 +65,11 @@ class PackedInfos:
 
     Pickling 25,000 dicts of small arrays took about 400 us per step between the two
     processes, more than a quarter of a sample's cost; columns take a few. Keys found in every
-    step with the same kind (arrays of one shape and dtype, Python scalars of one type, or
-    dataclasses of one type such as the env's :class:`~sb3_gaits.envs.step_record.StepRecord`,
-    packed field by field) are columns; the rest (``terminal_observation``, ``episode``, ...)
-    stay per step in ``extras``. :meth:`unpack` gives the dicts back (arrays as views of their
-    column).
+    step with the same kind (arrays of one shape and dtype, numpy or Python scalars or strings
+    of one type, or dataclasses of one type such as the env's
+    :class:`~sb3_gaits.envs.step_record.StepRecord`, packed field by field) are columns; the
+    rest (``terminal_observation``, ``episode``, ...) stay per step in ``extras``.
+    :meth:`unpack` gives the dicts back (arrays as views of their column).
     """
 
     n_steps: int
@@ -120,15 +120,18 @@ class PackedInfos:
 
 
 def _packed_column(column: list) -> np.ndarray | list | None:
-    """Arrays of one shape and dtype stacked, scalars of one type (or all None) as a list, or
-    None for a column of any other kind."""
+    """Arrays of one shape and dtype stacked, numpy scalars of one type as an array (its
+    elements come back as the same scalars), Python scalars or strings of one type (or all
+    None) as a list, or None for a column of any other kind."""
     value = column[0]
     if isinstance(value, np.ndarray) and all(
         isinstance(v, np.ndarray) and v.shape == value.shape and v.dtype == value.dtype
         for v in column
     ):
         return np.stack(column)
-    if type(value) in (bool, int, float, type(None)) and all(
+    if isinstance(value, np.generic) and all(type(v) is type(value) for v in column):
+        return np.array(column, dtype=value.dtype)
+    if type(value) in (bool, int, float, str, type(None)) and all(
         type(v) is type(value) for v in column
     ):
         return column

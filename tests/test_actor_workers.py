@@ -55,6 +55,32 @@ def stats():
     return rng.normal(0, 0.3, obs_dim), rng.uniform(0.5, 2.0, obs_dim)
 
 
+@pytest.mark.parametrize(
+    "env_id, env_kwargs",
+    [("CassieWalk-v0", {}), ("CassieMultiGait-v0", {}), ("CassieGait-v0", {"gait": "skip"})],
+)
+def test_the_envs_infos_travel_as_columns(env_id, env_kwargs):
+    # A key that will not pack (a numpy scalar among floats, say) makes every step's info
+    # pickled whole: 0.6 ms a step, a fifth of a multi-gait worker's time, once unnoticed.
+    from sb3_gaits.actor_workers import PackedInfos
+
+    env = __import__("gymnasium").make(env_id, max_episode_steps=20, **env_kwargs)
+    env.reset(seed=0)
+    infos, ends = [], set()
+    for t in range(45):
+        *_, terminated, truncated, info = env.step(env.action_space.sample())
+        infos.append(info)
+        if terminated or truncated:
+            info["terminal_observation"] = np.zeros(1)  # what the workers add at an end
+            ends.add(t)
+            env.reset()
+    packed = PackedInfos.pack(infos)
+    assert ends and set(packed.extras) == ends  # per step: only the episode ends' extras
+    left = {key for rest in packed.extras.values() for key in rest}
+    assert left <= {"terminal_observation", "episode"}
+    assert "step_record" in packed.records
+
+
 @pytest.mark.parametrize("normalize", [False, True])
 def test_worker_rollout_equals_the_in_process_rollout(normalize, stats):
     # Near-zero noise makes the actions the policy means, so both paths must drive the envs

@@ -76,3 +76,14 @@ def test_step_records_travel_field_by_field_and_come_back_as_records():
         assert back.dt == 0.025 + t and back.pelvis_height == 1.0 - 0.01 * t
         np.testing.assert_array_equal(back.foot_force, infos[t]["step_record"].foot_force)
         np.testing.assert_array_equal(back.command, [t, 0.0])
+
+
+def test_numpy_scalar_and_string_columns_travel_as_columns_with_their_types():
+    infos = [
+        {"height": np.float64(0.9 + t), "family": "hop", "count": np.int64(t)} for t in range(4)
+    ]
+    packed = pickle.loads(pickle.dumps(PackedInfos.pack(infos)))
+    assert not packed.extras  # nothing left to pickle step by step
+    for original, restored in zip(infos, packed.unpack(), strict=True):
+        for key, value in original.items():
+            assert restored[key] == value and type(restored[key]) is type(value)

@@ -656,7 +656,9 @@ class CassieEnv(gym.Env):
         """Height of the pelvis above the ground below it, m: what the fall height is measured
         on (the pelvis's world height is not: a tilted floor lies lower far from its pivot)."""
         px, py, pz = self.data.qpos[0:3].tolist()
-        return pz - self.ground_height_below(px, py)
+        # float(): the floor's height is a numpy scalar, and a numpy scalar in the step record
+        # would make the actor workers pickle every record whole instead of as columns.
+        return float(pz - self.ground_height_below(px, py))
 
     def _has_fallen(self) -> bool:
         w, x, y, z = self.data.qpos[3:7].tolist()
