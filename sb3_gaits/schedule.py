@@ -16,7 +16,8 @@ arguments and hyperparameters on top of the config's own and of every earlier st
 
 Keys of a stage: ``from`` (the sample count it starts at; strictly increasing), ``until``
 (optional: its numbers ramp linearly from the values in force before the stage, at ``from``,
-to its own, at ``until``; other values switch at ``from``), ``why`` (a sentence, for readers),
+to its own, at ``until``, each of which the config or an earlier stage must set; other values
+switch at ``from``), ``why`` (a sentence, for readers),
 ``env_kwargs`` and ``hyperparams`` (:data:`HYPERPARAMETERS`).
 
 A stage applies at the first rollout that starts at or after ``from`` samples (that rollout
@@ -178,6 +179,13 @@ class Schedule:
             if not stage.env_kwargs:
                 continue
             before = self.values_at(stage.start - 1, base_env_kwargs, {})[0]
+            unset = _unset_ramps(before, stage.env_kwargs) if stage.until is not None else []
+            if unset:  # it would switch at 'from' instead: say so rather than not ramp
+                raise ScheduleError(
+                    f"{stage.label(index)}: ramps env_kwargs {unset[0]} from a value nothing "
+                    f"sets before {stage.start:,} samples: give its starting value in the "
+                    "config's env_kwargs or an earlier stage, or drop 'until' to switch at 'from'"
+                )
             after = self.values_at(stage.until or stage.start, base_env_kwargs, {})[0]
             try:
                 make_env(after)
@@ -196,6 +204,19 @@ class Schedule:
                 f"{stage.label(index)}: the env rejects its env_kwargs together: "
                 f"{type(failure).__name__}: {failure}"
             ) from failure
+
+
+def _unset_ramps(current: dict, target: dict, prefix: str = "") -> list[str]:
+    """Keys (dotted) of the numbers in ``target`` that :func:`_ramped` could not ramp, because
+    ``current`` has no number to start from."""
+    unset = []
+    for key, value in target.items():
+        old = current.get(key)
+        if isinstance(value, dict):
+            unset += _unset_ramps(old if isinstance(old, dict) else {}, value, f"{prefix}{key}.")
+        elif _number(value) and not isinstance(value, int) and not _number(old):
+            unset.append(f"{prefix}{key}")
+    return unset
 
 
 def _ramped(current: dict, target: dict, share: float) -> dict:

@@ -580,6 +580,31 @@ def test_foot_force_scale_sets_the_force_kernel(env_id):
     assert loaded > 5
 
 
+@pytest.mark.parametrize("env_id", ["CassieGait-v0", "CassieMultiGait-v0"])
+def test_foot_force_exponent_sets_the_force_kernel(env_id):
+    from sb3_gaits.rewards import omega, q_foot_force
+
+    env = gym.make(env_id, foot_force_scale=150.0, foot_force_exponent=1.0)
+    light = 0
+    for w, gait, info in _weighted_random_steps(env, 4, 20):
+        om = float(omega(gait.swing_ratio))
+        forces = info["step_record"].foot_force
+        q = np.array([1.0 - np.exp(-om * np.linalg.norm(f) / 150.0) for f in forces])
+        assert info["reward_foot_force_left"] == pytest.approx(w[0] * q[0], abs=1e-12)
+        assert info["reward_foot_force_right"] == pytest.approx(w[1] * q[1], abs=1e-12)
+        for f, q_linear in zip(forces, q, strict=True):
+            if 20.0 < np.linalg.norm(f) < 150.0:  # a light load: dearer than squared
+                assert q_linear > q_foot_force(f, om, 150.0)
+                light += 1
+    assert light > 5
+
+
+@pytest.mark.parametrize("exponent", [0.0, -1.0, float("nan"), float("inf")])
+def test_bad_foot_force_exponent_is_refused(exponent):
+    with pytest.raises(ValueError, match="foot_force_exponent must be a positive power"):
+        gym.make("CassieMultiGait-v0", foot_force_exponent=exponent)
+
+
 @pytest.mark.parametrize("scale", [0.0, -5.0, float("nan"), float("inf")])
 def test_bad_foot_force_scale_is_refused(scale):
     with pytest.raises(ValueError, match="foot_force_scale"):

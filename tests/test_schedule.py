@@ -77,11 +77,31 @@ def test_a_rejected_env_value_names_its_stage_and_key():
         schedule.check_env_kwargs({"period": 0.8}, make_env)
 
 
+@pytest.mark.parametrize(
+    "ramped, message",
+    [
+        ({"foot_force_exponent": 1.0}, "ramps env_kwargs foot_force_exponent from a value"),
+        ({"multi_gait_kwargs": {"stand_prob": 0.2}}, "ramps env_kwargs multi_gait_kwargs.stand_p"),
+    ],
+)
+def test_a_ramp_from_a_value_nothing_set_is_refused(ramped, message):
+    # It would switch at 'from' instead of ramping: the user asked for a ramp.
+    ramp = {"from": 500, "until": 900, "env_kwargs": ramped}
+    schedule = Schedule.from_config([{"from": 0}, ramp])
+    with pytest.raises(ValueError, match=r"stage 1 \(from 500\): " + message):
+        schedule.check_env_kwargs({"multi_gait_kwargs": {}}, lambda kwargs: None)
+    started = {"foot_force_exponent": 2.0, "multi_gait_kwargs": {"stand_prob": 0.15}}
+    schedule.check_env_kwargs(started, lambda kwargs: None)  # a start to ramp from: accepted
+    switch = Schedule.from_config([{"from": 0}, {"from": 500, "env_kwargs": ramped}])
+    switch.check_env_kwargs({"multi_gait_kwargs": {}}, lambda kwargs: None)  # no ramp asked
+
+
 @needs_model
 @pytest.mark.parametrize(
     "kwargs, message",
     [
         ({"foot_force_scale": -1.0}, "env_kwargs foot_force_scale=-1.0 is rejected by the env"),
+        ({"foot_force_exponent": 0.0}, "foot_force_exponent=0.0 is rejected.*positive power"),
         ({"foot_force": 1.0}, "env_kwargs foot_force=1.0 is rejected.*unexpected keyword"),
     ],
 )

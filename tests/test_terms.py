@@ -28,6 +28,14 @@ def test_kernels_match_appendix_table():
     assert q_foot_force([0.0, 60.0, 80.0], scale=100.0) == pytest.approx(1 - np.exp(-1.0))
     assert q_foot_force([0.0, 0.0, 150.0]) > 1 - 1e-12  # saturated at a share of the weight
     assert q_foot_force([0.0, 0.0, 150.0], scale=100.0) == pytest.approx(1 - np.exp(-2.25))
+    # An exponent p gives 1 - exp(-omega (|f| / s)^p): p = 1 charges a light load sooner.
+    light = [0.0, 30.0, 40.0]  # 50 N
+    assert q_foot_force(light, scale=150.0, exponent=1.0) == pytest.approx(1 - np.exp(-1 / 3))
+    assert q_foot_force(light, 0.5, 150.0, 1.0) == pytest.approx(1 - np.exp(-1 / 6))
+    assert q_foot_force(light, scale=150.0, exponent=2.0) == pytest.approx(1 - np.exp(-1 / 9))
+    assert q_foot_force(light, scale=150.0, exponent=1.5) == pytest.approx(
+        1 - np.exp(-((1 / 3) ** 1.5))
+    )
     assert q_foot_speed([0.0, 0.5, 0.0]) == pytest.approx(1 - np.exp(-0.5))
     assert q_speed_error(1.0, 0.75) == pytest.approx(1 - np.exp(-0.5))
     # A speed error scale s gives 1 - exp(-omega |error| / s); the default is the rate 2.

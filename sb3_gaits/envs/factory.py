@@ -12,6 +12,7 @@ from sb3_gaits.envs.multi_gait import MultiGaitWrapper, multi_gait_spec
 from sb3_gaits.rewards import GaitSpec, RewardWeights, make_gait
 from sb3_gaits.rewards.terms import (
     OMEGA_SCALED_TERMS,
+    PAPER_FOOT_FORCE_EXPONENT,
     PAPER_FOOT_FORCE_SCALE,
     PAPER_SPEED_ERROR_SCALE,
 )
@@ -25,6 +26,7 @@ def make_cassie_gait_env(
     period: float | None = None,
     speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
     omega_scaled: Sequence[str] = OMEGA_SCALED_TERMS,
+    foot_force_exponent: float = PAPER_FOOT_FORCE_EXPONENT,
     **cassie_kwargs: Any,
 ) -> PeriodicGaitWrapper:
     """:class:`CassieEnv` under :class:`PeriodicGaitWrapper` (``CassieGait-v0``).
@@ -39,6 +41,8 @@ def make_cassie_gait_env(
     :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
         :class:`PeriodicGaitWrapper`).
     :param omega_scaled: the measurements omega scales (see :class:`PeriodicGaitWrapper`).
+    :param foot_force_exponent: the power of ||f|| / scale in q_frc (see
+        :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments (``dynamics_randomization``,
         ``command``, ``reset_noise_scale``, ``render_mode``, ``physics_dt``, ...).
     """
@@ -56,6 +60,7 @@ def make_cassie_gait_env(
         foot_force_scale=foot_force_scale,
         speed_error_scale=speed_error_scale,
         omega_scaled=omega_scaled,
+        foot_force_exponent=foot_force_exponent,
     )
 
 
@@ -66,6 +71,7 @@ def make_cassie_multi_gait_env(
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
     omega_scaled: Sequence[str] = OMEGA_SCALED_TERMS,
+    foot_force_exponent: float = PAPER_FOOT_FORCE_EXPONENT,
     **cassie_kwargs: Any,
 ) -> MultiGaitWrapper:
     """:class:`CassieEnv` under :class:`MultiGaitWrapper` (``CassieMultiGait-v0``).
@@ -80,6 +86,8 @@ def make_cassie_multi_gait_env(
     :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
         :class:`PeriodicGaitWrapper`).
     :param omega_scaled: the measurements omega scales (see :class:`PeriodicGaitWrapper`).
+    :param foot_force_exponent: the power of ||f|| / scale in q_frc (see
+        :class:`PeriodicGaitWrapper`).
     :param cassie_kwargs: :class:`CassieEnv` arguments.
     """
     # The transition penalties measure the distance between the feet.
@@ -93,5 +101,6 @@ def make_cassie_multi_gait_env(
         foot_force_scale=foot_force_scale,
         speed_error_scale=speed_error_scale,
         omega_scaled=omega_scaled,
+        foot_force_exponent=foot_force_exponent,
         **(multi_gait_kwargs or {}),
     )

@@ -34,6 +34,7 @@ from sb3_gaits.rewards import omega as locomotion_weight
 from sb3_gaits.rewards.composition import RewardBreakdown, no_reward, single_gait_reward
 from sb3_gaits.rewards.terms import (
     OMEGA_SCALED_TERMS,
+    PAPER_FOOT_FORCE_EXPONENT,
     PAPER_FOOT_FORCE_SCALE,
     PAPER_SPEED_ERROR_SCALE,
     check_omega_scaled,
@@ -87,6 +88,10 @@ class PeriodicGaitWrapper(gym.Wrapper):
         1 - 1/e. The default, 10 N, is the Appendix's ||f||^2 / 100; the training configs use
         100 N, because at 10 N a foot carrying any share of the robot's weight scores the same
         (docs/training/walk.md, "Foot-force scale").
+    :param foot_force_exponent: the power of ||f|| / scale in q_frc. The default, 2, is the
+        Appendix's squared norm, under which a light load costs little (at a 150 N scale a
+        foot touching down with 50 N in its swing costs 0.11, the 20 N that counts as contact
+        0.02); 1 (the kernel of the authors' later code) charges them 0.28 and 0.12.
     :param speed_error_scale: speed error (m/s) at which q_xdot = 1 - exp(-|error| / scale)
         reaches 1 - 1/e (times omega). The default, 0.5 m/s, is the Appendix's rate 2; a larger
         scale keeps the kernel from saturating at the large errors of a start from rest.
@@ -109,11 +114,15 @@ class PeriodicGaitWrapper(gym.Wrapper):
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
         speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
         omega_scaled: Sequence[str] = OMEGA_SCALED_TERMS,
+        foot_force_exponent: float = PAPER_FOOT_FORCE_EXPONENT,
     ):
         super().__init__(env)
         self.contact_threshold = float(contact_threshold)
         self.foot_force_scale = _positive_scale(
             "foot_force_scale", foot_force_scale, "number of newtons"
+        )
+        self.foot_force_exponent = _positive_scale(
+            "foot_force_exponent", foot_force_exponent, "power (2: the Appendix's; 1: linear)"
         )
         self.speed_error_scale = _positive_scale(
             "speed_error_scale", speed_error_scale, "speed in m/s"
@@ -237,6 +246,7 @@ class PeriodicGaitWrapper(gym.Wrapper):
             self.foot_force_scale,
             self.speed_error_scale,
             self.omega_scaled,
+            self.foot_force_exponent,
         )
 
     def reward(self, info: dict) -> RewardBreakdown:

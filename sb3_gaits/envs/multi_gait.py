@@ -26,6 +26,7 @@ from sb3_gaits.rewards.composition import RewardBreakdown, multi_gait_reward
 from sb3_gaits.rewards.gait import DEFAULT_KAPPA
 from sb3_gaits.rewards.terms import (
     OMEGA_SCALED_TERMS,
+    PAPER_FOOT_FORCE_EXPONENT,
     PAPER_FOOT_FORCE_SCALE,
     PAPER_SPEED_ERROR_SCALE,
 )
@@ -235,6 +236,8 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
         :class:`PeriodicGaitWrapper`).
     :param omega_scaled: the measurements omega scales (see :class:`PeriodicGaitWrapper`).
+    :param foot_force_exponent: the power of ||f|| / scale in q_frc (see
+        :class:`PeriodicGaitWrapper`).
     """
 
     def __init__(
@@ -256,6 +259,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
         speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
         omega_scaled: Sequence[str] = OMEGA_SCALED_TERMS,
+        foot_force_exponent: float = PAPER_FOOT_FORCE_EXPONENT,
     ):
         for name, (low, high), lowest, highest in (
             ("swing_range", swing_range, STANDING_SWING, 1.0),
@@ -299,6 +303,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
             foot_force_scale=foot_force_scale,
             speed_error_scale=speed_error_scale,
             omega_scaled=omega_scaled,
+            foot_force_exponent=foot_force_exponent,
         )
 
     def set_gait(self, gait: str | GaitSpec) -> None:

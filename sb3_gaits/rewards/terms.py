@@ -23,6 +23,10 @@ Array = NDArray[np.float64]
 # so only a fully unloaded foot changes the reward; the training configs use a larger scale
 # (docs/training/walk.md, "Foot-force scale").
 PAPER_FOOT_FORCE_SCALE = 10.0  # N
+# The power of ||f|| / scale in q_frc: 2 is the Appendix's squared norm. Squared, a light load
+# costs next to nothing (at a 150 N scale, 50 N costs 0.11); 1, the kernel of the authors'
+# later code (exp of the force norm), charges a light load from the first newton on.
+PAPER_FOOT_FORCE_EXPONENT = 2.0
 SPEED_RATE = 2.0  # times omega, on ||v||^2
 # Speed error, times omega, as a scale: the Appendix's rate 2 on |v_des - v| is |v_des - v| /
 # 0.5 m/s. A larger scale keeps a large error (a start from rest) from saturating the kernel.
@@ -77,17 +81,23 @@ def omega(swing_ratio: ArrayLike) -> Array:
 
 
 def q_foot_force(
-    force: Sequence[float], omega: float = 1.0, scale: float = PAPER_FOOT_FORCE_SCALE
+    force: Sequence[float],
+    omega: float = 1.0,
+    scale: float = PAPER_FOOT_FORCE_SCALE,
+    exponent: float = PAPER_FOOT_FORCE_EXPONENT,
 ) -> float:
-    """q_frc = 1 - exp(-omega * (||raw_foot_frc|| / scale)^2), force in N.
+    """q_frc = 1 - exp(-omega * (||raw_foot_frc|| / scale)^exponent), force in N.
 
-    The default scale, 10 N, is the Appendix table's ||raw_foot_frc||^2 / 100.
+    The defaults, a 10 N scale squared, are the Appendix table's ||raw_foot_frc||^2 / 100.
 
     :param force: contact force (x, y, z) of one foot.
     :param omega: locomotion weight, see :func:`omega`.
     :param scale: force (N) at which q_frc reaches 1 - 1/e.
+    :param exponent: the power of ||f|| / scale (see :data:`PAPER_FOOT_FORCE_EXPONENT`).
     """
-    return _kernel(omega / (scale * scale), _squared_norm(force))
+    if exponent == 2.0:  # no square root: the Appendix's kernel as it always was
+        return _kernel(omega / (scale * scale), _squared_norm(force))
+    return _kernel(omega, (math.sqrt(_squared_norm(force)) / scale) ** exponent)
 
 
 def q_foot_speed(velocity: Sequence[float], omega: float = 1.0) -> float:
@@ -182,6 +192,7 @@ def step_measurements(
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
     omega_scaled: Collection[str] = OMEGA_SCALED_TERMS,
+    foot_force_exponent: float = PAPER_FOOT_FORCE_EXPONENT,
 ) -> Array:
     """All Appendix measurements of one step, for one robot, through the per-term functions.
 
@@ -204,6 +215,7 @@ def step_measurements(
         :func:`q_speed_error`).
     :param omega_scaled: the measurements ``omega`` scales (names of
         :data:`OMEGA_SCALED_TERMS`, the Appendix's all four); the others use omega 1.
+    :param foot_force_exponent: the power of ||f|| / scale in q_frc (see :func:`q_foot_force`).
     :return: array of 10 q values: force left, force right, speed left, speed right, x speed,
         y speed, orientation, action difference, torque, pelvis acceleration.
     """
@@ -216,8 +228,8 @@ def step_measurements(
     (cx, cy), (vx, vy) = np.asarray(command)[:2].tolist(), np.asarray(pelvis_velocity)[:2].tolist()
     return np.array(
         [
-            q_foot_force(force_left, w_force, foot_force_scale),
-            q_foot_force(force_right, w_force, foot_force_scale),
+            q_foot_force(force_left, w_force, foot_force_scale, foot_force_exponent),
+            q_foot_force(force_right, w_force, foot_force_scale, foot_force_exponent),
             q_foot_speed(speed_left, w_foot_speed),
             q_foot_speed(speed_right, w_foot_speed),
             q_speed_error(cx, vx, w_x, speed_error_scale),

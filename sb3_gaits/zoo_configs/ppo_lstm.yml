@@ -46,10 +46,12 @@ CassieMultiGait-v0:
       why: >-
         the hop run's final weights (R_cmd 1.0, E[R_bipedal] 1.5): with the walk's R_cmd 3.0
         the gait terms would weigh too little for the policy to leave its walk; the walk's
-        last speed kernel (1.25 m/s)
+        last speed kernel (1.25 m/s); the Appendix's squared force kernel, the default,
+        stated so that stage 13 ramps from it
       env_kwargs:
         speed_error_scale: 1.25
         weights: {cmd: 1.0, bipedal: 1.5}
+        foot_force_exponent: 2.0
     - from: 7_000_000
       why: >-
         more hop draws (hop 0.31 -> 0.40 of the drawn gaits, taken from the offsets between
@@ -203,6 +205,21 @@ CassieMultiGait-v0:
         (all 0.842 -> 0.833, walk 0.884 -> 0.867, run 0.834 -> 0.814) or stood still (hop
         0.73-0.75, gallop 0.83-0.84)
       hyperparams: {learning_rate: 5.0e-5}
+    - from: 73_000_000
+      until: 75_000_000
+      why: >-
+        q_frc linear in the force instead of squared (foot_force_exponent 2 -> 1 over 2M
+        samples, the scale kept at 150 N), the kernel of the authors' later code: the hop
+        under a zero command lifts late and lands early and lightly, and the squared kernel
+        barely charges a light load. At 72.5M (3 episodes from rest) 48% of its commanded-swing
+        steps had a foot in contact (over 20 N), 38% at 20-150 N; in the second half of the
+        swing 25% to 92% of the steps were in contact, at a mean 26-76 N; at 50 N the squared
+        kernel charges 0.11 (linear 0.28), at the 20 N that counts as contact 0.02 (0.12). Its
+        contact agreement stood at 0.74-0.79 from 57M to 72M (bar 0.9), its duty at 0.71
+        against 0.5. The linear kernel keeps a slope at heavy loads as well (350 N: 0.90
+        against 0.996), where the run's early and late contacts are (a mean 347-385 N)
+      env_kwargs:
+        foot_force_exponent: 1.0
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
