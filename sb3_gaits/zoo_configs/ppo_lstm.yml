@@ -215,9 +215,10 @@ CassieMultiGait-v0:
         steps had a foot in contact (over 20 N), 38% at 20-150 N; in the second half of the
         swing 25% to 92% of the steps were in contact, at a mean 26-76 N; at 50 N the squared
         kernel charges 0.11 (linear 0.28), at the 20 N that counts as contact 0.02 (0.12). Its
-        contact agreement stood at 0.74-0.79 from 57M to 72M (bar 0.9), its duty at 0.71
-        against 0.5. The linear kernel keeps a slope at heavy loads as well (350 N: 0.90
-        against 0.996), where the run's early and late contacts are (a mean 347-385 N)
+        bar agreement was 0.77-0.83 from 63.5M to 72.0M (bar 0.9), its duty 0.71 against 0.5
+        at 72.0M, its training agreement 0.73-0.75 from 57M to 71.5M. The linear kernel keeps
+        a slope at heavy loads as well (350 N: 0.90 against 0.996), where the run's early and
+        late contacts are (a mean 347-385 N)
       env_kwargs:
         foot_force_exponent: 1.0
 CassieStand-v0: *paper
