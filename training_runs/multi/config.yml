@@ -39,6 +39,7 @@
     - dict(optimizer_kwargs=dict(eps=1e-6))
   - - schedule
     - - env_kwargs:
+          foot_force_exponent: 2.0
           speed_error_scale: 1.25
           weights:
             bipedal: 1.5
@@ -46,7 +47,8 @@
         from: 0
         why: 'the hop run''s final weights (R_cmd 1.0, E[R_bipedal] 1.5): with the
           walk''s R_cmd 3.0 the gait terms would weigh too little for the policy to
-          leave its walk; the walk''s last speed kernel (1.25 m/s)'
+          leave its walk; the walk''s last speed kernel (1.25 m/s); the Appendix''s
+          squared force kernel, the default, stated so that stage 13 ramps from it'
       - env_kwargs:
           multi_gait_kwargs:
             offset_probs:
@@ -255,6 +257,23 @@
           0.152 -> 0.100); in training, in 1.5M bins from 57M to 66.5M, the agreement
           drifted down (all 0.842 -> 0.833, walk 0.884 -> 0.867, run 0.834 -> 0.814)
           or stood still (hop 0.73-0.75, gallop 0.83-0.84)'
+      - env_kwargs:
+          foot_force_exponent: 1.0
+        from: 73000000
+        until: 75000000
+        why: 'q_frc linear in the force instead of squared (foot_force_exponent 2
+          -> 1 over 2M samples, the scale kept at 150 N), the kernel of the authors''
+          later code: the hop under a zero command lifts late and lands early and
+          lightly, and the squared kernel barely charges a light load. At 72.5M (3
+          episodes from rest) 48% of its commanded-swing steps had a foot in contact
+          (over 20 N), 38% at 20-150 N; in the second half of the swing 25% to 92%
+          of the steps were in contact, at a mean 26-76 N; at 50 N the squared kernel
+          charges 0.11 (linear 0.28), at the 20 N that counts as contact 0.02 (0.12).
+          Its bar agreement was 0.77-0.83 from 63.5M to 72.0M (bar 0.9), its duty
+          0.71 against 0.5 at 72.0M, its training agreement 0.73-0.75 from 57M to
+          71.5M. The linear kernel keeps a slope at heavy loads as well (350 N: 0.90
+          against 0.996), where the run''s early and late contacts are (a mean 347-385
+          N)'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
