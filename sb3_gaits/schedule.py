@@ -68,6 +68,11 @@ def _number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
+def _ramps(value: Any) -> bool:
+    """Whether a stage's ``value`` ramps under ``until`` (a float; ints, like counts, switch)."""
+    return _number(value) and not isinstance(value, int)
+
+
 @dataclass(frozen=True)
 class Stage:
     """One stage of a :class:`Schedule` (see the module docstring for the yml keys)."""
@@ -214,7 +219,7 @@ def _unset_ramps(current: dict, target: dict, prefix: str = "") -> list[str]:
         old = current.get(key)
         if isinstance(value, dict):
             unset += _unset_ramps(old if isinstance(old, dict) else {}, value, f"{prefix}{key}.")
-        elif _number(value) and not isinstance(value, int) and not _number(old):
+        elif _ramps(value) and not _number(old):
             unset.append(f"{prefix}{key}")
     return unset
 
@@ -223,7 +228,7 @@ def _ramped(current: dict, target: dict, share: float) -> dict:
     out = dict(current)
     for key, value in target.items():
         old = current.get(key)
-        if share < 1.0 and _number(value) and _number(old) and not isinstance(value, int | bool):
+        if share < 1.0 and _ramps(value) and _number(old):
             out[key] = old + share * (value - old)
         elif share < 1.0 and isinstance(value, dict) and isinstance(old, dict):
             out[key] = _ramped(old, value, share)
