@@ -152,6 +152,9 @@ FIDELITY_SCALARS = (
     "force_in_stance",
     # The run and hop bars' criterion: the share of whole cycles with both feet off the ground.
     "flight_share",
+    # Where the swing's contact error lies: a late lift-off (first half), an early touchdown.
+    "swing_contact_first_half",
+    "swing_contact_second_half",
     # The posture: a gait that meets its schedule in a crouch shows here, not in the agreement.
     "pelvis_height",
 )

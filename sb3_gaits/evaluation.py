@@ -46,6 +46,8 @@ TABLE_COLUMNS = [
     ("flight_share", "flight", "{:.2f}"),
     ("touchdowns_left", "TD/cyc L", "{:.2f}"),
     ("touchdowns_right", "TD/cyc R", "{:.2f}"),
+    ("swing_contact_first_half", "swing 1st half", "{:.2f}"),
+    ("swing_contact_second_half", "swing 2nd half", "{:.2f}"),
     ("force_in_swing", "F swing N", "{:.0f}"),
     ("force_in_stance", "F stance N", "{:.0f}"),
     ("pelvis_height", "height m", "{:.2f}"),

@@ -18,6 +18,10 @@ From per-step records of cycle time, measured foot contact and the commanded sch
   is down;
 - **touchdowns per cycle** per foot: the mean number of touchdowns in a complete cycle, and
   the share of complete cycles with exactly the commanded number (skip: two per foot);
+- **contact in the swing's first / second half**: the share of steps in contact over the
+  first half of each whole commanded swing, and over its second half, both feet pooled. They
+  say where a swing's contact error lies: a foot that lifts late shows in the first half, one
+  that lands early in the second (contact agreement counts both the same);
 - **force in swing / in stance**: the mean contact force on a foot (N) over the steps its
   schedule says swing, and over those it says stance. Contact agreement only moves once a
   foot leaves the ground; these show the weight shift that comes before (a standing robot
@@ -63,6 +67,26 @@ def complete_cycles(phi: NDArray) -> list[slice]:
     """Step ranges of the whole cycles in a record (between two wraps of phi)."""
     wraps = np.flatnonzero(np.diff(np.asarray(phi)) < 0) + 1
     return [slice(a, b) for a, b in zip(wraps[:-1], wraps[1:], strict=True)]
+
+
+def swing_halves(contact: NDArray, expected_stance: NDArray) -> tuple[NDArray, NDArray]:
+    """One foot's measured contact over the first and over the second half of each whole
+    commanded swing (a run of swing steps with stance on both sides; the swings cut by the
+    record's start or end are left out, their halves unknown). The middle step of an odd
+    swing belongs to neither half."""
+    contact = np.asarray(contact, dtype=bool)
+    swing = ~np.asarray(expected_stance, dtype=bool)
+    change = np.diff(swing.astype(np.int8))
+    starts = np.flatnonzero(change == 1) + 1
+    ends = np.flatnonzero(change == -1) + 1  # exclusive
+    ends = ends[ends > starts[0]] if starts.size else ends[:0]
+    starts = starts[: ends.size]
+    lengths = ends - starts
+    # Each swing step's index within its swing, from one flat range over all swings.
+    within = np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    length = np.repeat(lengths, lengths)
+    steps = np.repeat(starts, lengths) + within
+    return contact[steps[2 * within + 1 < length]], contact[steps[2 * within + 1 > length]]
 
 
 @dataclass
@@ -130,6 +154,7 @@ def gait_fidelity(
     touchdown[1:] = contact[1:] & ~contact[:-1]
     counts = np.array([touchdown[c].sum(axis=0) for c in cycles]).reshape(-1, 2)
     wanted = np.ones(2) if commanded_touchdowns is None else np.asarray(commanded_touchdowns)
+    halves = [swing_halves(contact[:, foot], expected[:, foot]) for foot in range(2)]
     return {
         "steps": float(len(phi)),
         "fell": float(record.fell),
@@ -153,6 +178,8 @@ def gait_fidelity(
         "touchdowns_right": _mean_or_nan(counts[:, 1]),
         "touchdown_match_left": _mean_or_nan(counts[:, 0] == wanted[0]),
         "touchdown_match_right": _mean_or_nan(counts[:, 1] == wanted[1]),
+        "swing_contact_first_half": _mean_or_nan(np.concatenate([h[0] for h in halves])),
+        "swing_contact_second_half": _mean_or_nan(np.concatenate([h[1] for h in halves])),
         "force_in_swing": _mean_or_nan(force[~expected]),
         "force_in_stance": _mean_or_nan(force[expected]),
     }

@@ -196,3 +196,39 @@ def test_the_training_monitor_logs_the_flight_share():
     assert _fidelity_scalars(on_schedule, info, "gait/")["gait/flight_share"] == 1.0
     never_flying = synthetic_record(run, lambda s: s | ~s.any(), lambda s: np.where(s, 300.0, 0.0))
     assert _fidelity_scalars(never_flying, info, "")["flight_share"] == 0.0
+
+
+def test_swing_halves_take_whole_swings_only():
+    from sb3_gaits.fidelity import swing_halves
+
+    # Commanded: stance, a 4-step swing, stance, a 3-step swing, stance, a swing cut by the end.
+    stance = np.array([1, 1, 0, 0, 0, 0, 1, 1, 0, 0, 0, 1, 0, 0], dtype=bool)
+    contact = np.array([1, 1, 1, 0, 0, 1, 1, 1, 0, 1, 0, 1, 1, 1], dtype=bool)
+    first, second = swing_halves(contact, stance)
+    # Steps 2, 3 and 8 (the 3-step swing's middle step 9 in neither half); 4, 5 and 10.
+    assert first.tolist() == [True, False, False]
+    assert second.tolist() == [False, True, False]
+    # A record that starts inside a swing leaves that swing out as well.
+    assert [h.tolist() for h in swing_halves(contact[3:], stance[3:])] == [[False], [False]]
+    for schedule in (np.ones(14, dtype=bool), np.zeros(14, dtype=bool)):
+        assert all(h.size == 0 for h in swing_halves(contact, schedule))
+
+
+@pytest.mark.parametrize(("shift", "loaded_half"), [(3, "first"), (-3, "second")])
+def test_a_late_lift_and_an_early_landing_show_in_their_half_of_the_swing(shift, loaded_half):
+    # The hop's contact 3 steps behind its schedule (a late lift-off) or ahead of it (an early
+    # touchdown): the same agreement, the error in opposite halves of the swing.
+    from sb3_gaits.callbacks import _fidelity_scalars
+
+    hop = make_gait("hop")
+    info = {"commanded_offset": hop.phase_offset, "commanded_duty": hop.duty_factor()}
+    record = synthetic_record(hop, lambda s: s, lambda s: np.where(s, 300.0, 0.0))
+    on_schedule = _fidelity_scalars(record, info, "")
+    assert on_schedule["swing_contact_first_half"] == on_schedule["swing_contact_second_half"] == 0
+    shifted = np.roll(np.asarray(record.expected_stance), shift, axis=0)
+    record.contact = [tuple(row) for row in shifted.tolist()]
+    m = _fidelity_scalars(record, info, "gait/")
+    other = {"first": "second", "second": "first"}[loaded_half]
+    assert m[f"gait/swing_contact_{loaded_half}_half"] > 0.3
+    assert m[f"gait/swing_contact_{other}_half"] == 0.0
+    assert m["gait/contact_agreement"] < 0.9
