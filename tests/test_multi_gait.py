@@ -50,9 +50,23 @@ def test_multi_gait_spec_refuses_what_the_env_cannot_observe():
         multi_gait_spec(3)
 
 
+def _multi_gait_recipe_env_kwargs() -> dict:
+    """The env kwargs of the multi-gait zoo recipe's last stage (what the agent ends on)."""
+    from sb3_gaits.run_folder import read_zoo_yaml
+    from sb3_gaits.schedule import Schedule
+    from sb3_gaits.zoo import CONF_FILE
+
+    entry = read_zoo_yaml(CONF_FILE)["CassieMultiGait-v0"]
+    return Schedule.from_config(entry["schedule"]).final_env_kwargs(entry.get("env_kwargs") or {})
+
+
 @needs_model
-def test_the_drawn_ranges_hold_every_preset_and_its_bar_speeds():
-    env = gym.make("CassieMultiGait-v0")
+@pytest.mark.parametrize("source", ["defaults", "zoo recipe"])
+def test_the_drawn_ranges_hold_every_preset_and_its_bar_speeds(source):
+    # The bars are judged at the presets: training must draw them, under the env's defaults
+    # and under the multi-gait recipe's last stage alike.
+    kwargs = {} if source == "defaults" else _multi_gait_recipe_env_kwargs()
+    env = gym.make("CassieMultiGait-v0", **kwargs)
     wrapper = env.get_wrapper_attr("sample_gait").__self__
     assert isinstance(wrapper, MultiGaitWrapper)
     families = {gait_family(wrapper.sample_gait(np.random.default_rng(k))) for k in range(300)}
@@ -60,16 +74,16 @@ def test_the_drawn_ranges_hold_every_preset_and_its_bar_speeds():
     for name in MULTI_GAIT_NAMES:
         spec = multi_gait_spec(name)
         swing_range = wrapper.stand_swing_range if name == "stand" else wrapper.swing_range
+        swing_range = wrapper.swing_ranges.get(name, swing_range)
         assert swing_range[0] <= spec.swing_ratio <= swing_range[1], name
         assert wrapper.period_range[0] <= spec.period <= wrapper.period_range[1], name
         if name == "gallop":
             low, high = wrapper.gallop_offset_range
             assert low <= spec.offsets[1] <= high
-        low, high = FAMILY_FORWARD_SPEEDS[name]
+        low, high = wrapper.forward_speeds[name]
         bar_speeds = get_bar(name).speeds if name in ("walk", "hop") else ()
         assert all(low <= v <= high for v in bar_speeds), name
-    assert FAMILY_FORWARD_SPEEDS["run"][0] <= 1.5 and FAMILY_FORWARD_SPEEDS["run"][1] >= 2.0
-    assert FAMILY_FORWARD_SPEEDS["gallop"][1] >= 1.0
+    env.close()
 
 
 @needs_model

@@ -35,7 +35,7 @@ from sb3_gaits.rewards.terms import (
 #: two-beat gait in the standing region (the single-gait ``stand`` preset has one phase per
 #: foot, which this env's observation cannot carry).
 MULTI_GAIT_NAMES = ("stand", "walk", "run", "hop", "gallop")
-STAND = two_beat_gait(0.05, 0.0, 0.0, period=0.8, name="stand")
+STAND = two_beat_gait(0.05, 0.0, 0.0, period=0.6, name="stand")
 #: A swing ratio below this is the standing region (omega < 0.5: the robot is told to stand).
 STANDING_SWING = 0.1
 #: Commanded forward speed (m/s) of each family while gaits are sampled: wide enough to hold
@@ -213,7 +213,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     :param stand_swing_range: swing ratios of the standing region.
     :param stand_prob: share of gaits drawn from the standing region.
     :param switch_prob: per-step probability of drawing a new gait mid-episode.
-    :param period_range: cycle periods drawn, s (the presets use 0.6 s, standing 0.8 s).
+    :param period_range: cycle periods drawn, s (every preset, standing included, uses 0.6 s).
     :param forward_speeds: commanded forward speed ranges (m/s, ``(low, high)``) of some of
         the families walk, run, hop and gallop, replacing theirs in
         :data:`FAMILY_FORWARD_SPEEDS` (e.g. ``{"hop": (-0.5, 1.0)}``, backwards as well).
