@@ -300,6 +300,36 @@ def test_set_gait_switches_mid_episode_with_a_continuous_clock():
 
 
 @needs_model
+def test_period_sets_the_cadence_of_the_commanded_gaits():
+    env = gym.make("CassieMultiGait-v0", gait="walk", period=0.7, command=(0.5, 0.0))
+    env.reset(seed=0)
+    walk = env.get_wrapper_attr("gait")
+    assert walk.period == 0.7 and walk.phases == GAITS["walk"].phases
+    phi = env.get_wrapper_attr("phi")
+    _, _, _, _, info = env.step(np.zeros(30))
+    after = env.get_wrapper_attr("phi")
+    assert after == pytest.approx((phi + info["step_record"].dt / 0.7) % 1.0)
+    env.get_wrapper_attr("set_gait")("hop")  # a switch keeps the cadence
+    hop = env.get_wrapper_attr("gait")
+    assert hop.period == 0.7 and hop.phases == GAITS["hop"].phases
+    assert gym.make("CassieMultiGait-v0", gait="run").get_wrapper_attr("gait").period == 0.6
+
+
+@needs_model
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"period": 0.7}, "give gait= as well"),
+        ({"gait": "walk", "period": -0.7}, "period"),
+        ({"gait": "walk", "period": float("nan")}, "period"),
+    ],
+)
+def test_a_period_without_a_gait_or_out_of_range_is_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make("CassieMultiGait-v0", **kwargs)
+
+
+@needs_model
 @pytest.mark.slow
 def test_training_logs_each_gait_family():
     from stable_baselines3.common.env_util import make_vec_env

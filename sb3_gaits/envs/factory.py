@@ -68,6 +68,7 @@ def make_cassie_multi_gait_env(
     gait: str | GaitSpec | None = None,
     weights: RewardWeights | Mapping[str, float] | None = None,
     multi_gait_kwargs: dict[str, Any] | None = None,
+    period: float | None = None,
     foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
     speed_error_scale: float = PAPER_SPEED_ERROR_SCALE,
     omega_scaled: Sequence[str] = OMEGA_SCALED_TERMS,
@@ -82,6 +83,9 @@ def make_cassie_multi_gait_env(
     :param weights: reward group weights (:class:`RewardWeights` or a mapping of some of
         its fields).
     :param multi_gait_kwargs: :class:`MultiGaitWrapper` arguments (sampling ranges, ...).
+    :param period: cycle period in seconds of the commanded gait (``gait=``, and those
+        ``set_gait`` commands), replacing its own (``None`` keeps it), as for
+        ``CassieGait-v0``: e.g. ``period=0.7`` to judge an agent at another cadence.
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
     :param speed_error_scale: speed error scale of q_xdot and q_ydot, m/s (see
         :class:`PeriodicGaitWrapper`).
@@ -94,6 +98,8 @@ def make_cassie_multi_gait_env(
     cassie_kwargs.setdefault("measure_foot_position", True)
     if gait is not None:
         multi_gait_spec(gait)  # a gait this env cannot take fails before the model loads
+    if period is not None:
+        multi_gait_kwargs = {**(multi_gait_kwargs or {}), "period": period}
     return MultiGaitWrapper(
         CassieEnv(**cassie_kwargs),
         weights,

@@ -3,6 +3,7 @@ one commanded gait, with the Appendix's transition penalties and R_multi."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -230,6 +231,10 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         0 <= low <= high <= 0.5 (a draw within 0.05 of 0 or 0.5 counts as a hop, walk or
         run); e.g. ``(0.15, 0.35)`` gathers the gallops around the preset's 0.25. The same
         random numbers are used whatever the range.
+    :param period: the cycle period of the commanded gaits, s, replacing theirs (the one given
+        as ``gait=`` and those :meth:`set_gait` commands): the same gaits at another cadence,
+        e.g. ``period=0.7``; None keeps each gait's own. Only with ``gait=``: drawn gaits take
+        their periods from ``period_range``.
     :param kappa: Von Mises concentration.
     :param random_start_phase: start each episode at a random cycle time.
     :param foot_force_scale: force scale of q_frc, N (see :class:`PeriodicGaitWrapper`).
@@ -254,6 +259,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         gallop_offset_range: tuple[float, float] = (0.0, 0.5),
         forward_speeds: Mapping[str, tuple[float, float]] | None = None,
         swing_ranges: Mapping[str, tuple[float, float]] | None = None,
+        period: float | None = None,
         kappa: float = DEFAULT_KAPPA,
         random_start_phase: bool = True,
         foot_force_scale: float = PAPER_FOOT_FORCE_SCALE,
@@ -288,7 +294,13 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         self.offset_probs = offset_probs
         self.forward_speeds = _forward_speeds(forward_speeds or {})
         self.swing_ranges = _swing_ranges(swing_ranges or {})
-        self.fixed_gait = None if gait is None else multi_gait_spec(gait)
+        if period is not None and gait is None:
+            raise ValueError(
+                f"period={period!r} sets the cadence of a commanded gait: give gait= as well "
+                f"(drawn gaits take their periods from period_range={period_range!r})"
+            )
+        self.commanded_period = None if period is None else float(period)
+        self.fixed_gait = None if gait is None else self._commanded(gait)
         self.swing_range = swing_range
         self.stand_swing_range = stand_swing_range
         self.stand_prob = float(stand_prob)
@@ -307,11 +319,20 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         )
 
     def set_gait(self, gait: str | GaitSpec) -> None:
-        """Command ``gait`` (a name of :data:`MULTI_GAIT_NAMES` or a two-phase spec) from the
-        next step on; the cycle time carries on (standing also commands zero speed)."""
-        super().set_gait(multi_gait_spec(gait))
+        """Command ``gait`` (a name of :data:`MULTI_GAIT_NAMES` or a two-phase spec, at the
+        ``period=`` the env was built with, if any) from the next step on; the cycle time
+        carries on (standing also commands zero speed)."""
+        super().set_gait(self._commanded(gait))
         if self.family == "stand":
             self.env.unwrapped.set_command((0.0, 0.0))
+
+    def _commanded(self, gait: str | GaitSpec) -> GaitSpec:
+        """The two-phase spec of ``gait``, at ``period=`` when one was given."""
+        spec = multi_gait_spec(gait)
+        if self.commanded_period is None:
+            return spec
+        # GaitSpec validates the period, so a bad one fails here with its message.
+        return dataclasses.replace(spec, period=self.commanded_period)
 
     def _use_gait(self, gait: GaitSpec) -> None:
         super()._use_gait(gait)
