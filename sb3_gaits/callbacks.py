@@ -152,9 +152,6 @@ FIDELITY_SCALARS = (
     "force_in_stance",
     # The run and hop bars' criterion: the share of whole cycles with both feet off the ground.
     "flight_share",
-    # Where the swing's contact error lies: a late lift-off (first half), an early touchdown.
-    "swing_contact_first_half",
-    "swing_contact_second_half",
     # The posture: a gait that meets its schedule in a crouch shows here, not in the agreement.
     "pelvis_height",
 )
@@ -174,6 +171,15 @@ def _fidelity_scalars(record: GaitRecord, info: dict, prefix: str) -> dict[str, 
         # The share of whole cycles with the commanded touchdowns (NaN without a whole cycle).
         f"{prefix}touchdown_match": 0.5
         * (metrics["touchdown_match_left"] + metrics["touchdown_match_right"]),
+        # Where the swing's contact error lies: a late lift-off (first half), an early touchdown.
+        **{
+            f"{prefix}swing_contact_{half}_half": 0.5
+            * (
+                metrics[f"swing_contact_{half}_half_left"]
+                + metrics[f"swing_contact_{half}_half_right"]
+            )
+            for half in ("first", "second")
+        },
     }
     out.update({f"{prefix}{name}": metrics[name] for name in FIDELITY_SCALARS})
     return out

@@ -18,10 +18,10 @@ From per-step records of cycle time, measured foot contact and the commanded sch
   is down;
 - **touchdowns per cycle** per foot: the mean number of touchdowns in a complete cycle, and
   the share of complete cycles with exactly the commanded number (skip: two per foot);
-- **contact in the swing's first / second half**: the share of steps in contact over the
-  first half of each whole commanded swing, and over its second half, both feet pooled. They
-  say where a swing's contact error lies: a foot that lifts late shows in the first half, one
-  that lands early in the second (contact agreement counts both the same);
+- **contact in the swing's first / second half** per foot: the share of steps in contact over
+  the first half of each whole commanded swing, and over its second half. They say where a
+  swing's contact error lies: a foot that lifts late shows in the first half, one that lands
+  early in the second (contact agreement counts both the same);
 - **force in swing / in stance**: the mean contact force on a foot (N) over the steps its
   schedule says swing, and over those it says stance. Contact agreement only moves once a
   foot leaves the ground; these show the weight shift that comes before (a standing robot
@@ -178,8 +178,10 @@ def gait_fidelity(
         "touchdowns_right": _mean_or_nan(counts[:, 1]),
         "touchdown_match_left": _mean_or_nan(counts[:, 0] == wanted[0]),
         "touchdown_match_right": _mean_or_nan(counts[:, 1] == wanted[1]),
-        "swing_contact_first_half": _mean_or_nan(np.concatenate([h[0] for h in halves])),
-        "swing_contact_second_half": _mean_or_nan(np.concatenate([h[1] for h in halves])),
+        "swing_contact_first_half_left": _mean_or_nan(halves[0][0]),
+        "swing_contact_first_half_right": _mean_or_nan(halves[1][0]),
+        "swing_contact_second_half_left": _mean_or_nan(halves[0][1]),
+        "swing_contact_second_half_right": _mean_or_nan(halves[1][1]),
         "force_in_swing": _mean_or_nan(force[~expected]),
         "force_in_stance": _mean_or_nan(force[expected]),
     }

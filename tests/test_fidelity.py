@@ -232,3 +232,16 @@ def test_a_late_lift_and_an_early_landing_show_in_their_half_of_the_swing(shift,
     assert m[f"gait/swing_contact_{loaded_half}_half"] > 0.3
     assert m[f"gait/swing_contact_{other}_half"] == 0.0
     assert m["gait/contact_agreement"] < 0.9
+
+
+def test_swing_halves_are_measured_per_foot():
+    # A gallop whose left foot lifts late and whose right foot lands early: each foot's error
+    # in its own half, where the pooled agreement would not say which foot.
+    gallop = make_gait("gallop")
+    record = synthetic_record(gallop, lambda s: s, lambda s: np.where(s, 300.0, 0.0))
+    stance = np.asarray(record.expected_stance)
+    contact = np.stack([np.roll(stance[:, 0], 3), np.roll(stance[:, 1], -3)], axis=1)
+    record.contact = [tuple(row) for row in contact.tolist()]
+    m = gait_fidelity(record, gallop.phase_offset, gallop.duty_factor())
+    assert m["swing_contact_first_half_left"] > 0.3 and m["swing_contact_second_half_left"] == 0
+    assert m["swing_contact_second_half_right"] > 0.3 and m["swing_contact_first_half_right"] == 0
