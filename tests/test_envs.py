@@ -529,6 +529,33 @@ def test_foot_velocities_are_the_feet_centers_of_mass():
     assert np.abs(base.foot_velocities()).max() > 0.01  # the feet did move
 
 
+def test_foot_positions_are_in_the_pelvis_heading_frame():
+    env = gym.make("CassieMultiGait-v0", gait="walk", min_pelvis_height=-1.0, max_tilt=10.0)
+    env.reset(seed=4)
+    base = env.unwrapped
+    m, d = base.model, base.data
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        env.step(rng.uniform(-0.5, 0.5, 30))
+    mujoco.mj_kinematics(m, d)  # body positions of this qpos (a step leaves them one substep old)
+    # The world offsets turned by minus the heading (the pelvis x axis projected on the floor).
+    frame = np.zeros(9)
+    mujoco.mju_quat2Mat(frame, d.qpos[3:7])
+    heading = np.arctan2(frame[3], frame[0])
+    c, s = np.cos(heading), np.sin(heading)
+    unturn = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    world = d.xpos[base._foot_body] - d.qpos[0:3]
+    feet = base._foot_positions()
+    np.testing.assert_allclose(feet, world @ unturn.T, atol=1e-12)
+    # Turning the whole robot about the vertical moves the feet in the world, not in its frame.
+    turn = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(turn, np.array([0.0, 0.0, 1.0]), 0.9)
+    mujoco.mju_mulQuat(d.qpos[3:7], turn, d.qpos[3:7].copy())
+    mujoco.mj_kinematics(m, d)
+    assert not np.allclose(d.xpos[base._foot_body] - d.qpos[0:3], world, atol=1e-3)
+    np.testing.assert_allclose(base._foot_positions(), feet, atol=1e-9)
+
+
 def test_skipping_sensors_in_substeps_leaves_trajectory_and_readings_unchanged():
     # The env evaluates MuJoCo's sensors only in the last physics step of an action; a replay
     # with plain mj_step(nstep=frame_skip) (sensors every step) must agree bit for bit.

@@ -685,16 +685,22 @@ class CassieEnv(gym.Env):
         return self.data.sensordata[self._foot_sensor_index[6:]].reshape(2, 3)
 
     def _foot_positions(self) -> NDArray[np.float64]:
-        """Feet relative to the pelvis, in the pelvis heading (yaw-only) frame, shape (2, 3)."""
+        """Feet relative to the pelvis, in the pelvis heading (yaw-only) frame, shape (2, 3).
+
+        The feet are where the last physics substep began (MuJoCo's body positions), the pelvis
+        where it ended: one substep apart (1/520 s at the default rate), left so rather than
+        paying for a kinematics pass per step."""
+        # In Python floats: every step of the multi-gait env measures them, and a dozen numpy
+        # operations on (2, 3) arrays cost several times the arithmetic.
         d = self.data
-        w, x, y, z = d.qpos[3:7]
+        px, py, pz, w, x, y, z = d.qpos[0:7].tolist()
         yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
         c, s = math.cos(yaw), math.sin(yaw)
-        rel = d.xpos[self._foot_body] - d.qpos[0:3]
-        out = rel.copy()
-        out[:, 0] = c * rel[:, 0] + s * rel[:, 1]
-        out[:, 1] = c * rel[:, 1] - s * rel[:, 0]
-        return out
+        feet = []
+        for fx, fy, fz in d.xpos[self._foot_body].tolist():
+            dx, dy = fx - px, fy - py
+            feet.append((c * dx + s * dy, c * dy - s * dx, fz - pz))
+        return np.array(feet)
 
     def _info(
         self, acceleration, previous_action, dt: float, *, fell: bool, physics_error: bool
