@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 888049797
+    - 2399533633
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieMultiGait-v0_12/rl_model_73000000_steps.zip
+    - logs/ppo_lstm/CassieMultiGait-v0_1/rl_model_77000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

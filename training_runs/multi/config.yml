@@ -274,6 +274,47 @@
           71.5M. The linear kernel keeps a slope at heavy loads as well (350 N: 0.90
           against 0.996), where the run''s early and late contacts are (a mean 347-385
           N)'
+      - env_kwargs:
+          multi_gait_kwargs:
+            forward_speeds:
+              hop:
+              - -0.5
+              - 1.0
+            gallop_offset_range:
+            - 0.15
+            - 0.35
+            offset_probs:
+            - 0.4
+            - 0.3
+            - 0.3
+            period_range:
+            - 0.5
+            - 0.7
+            swing_ranges:
+              gallop:
+              - 0.4
+              - 0.6
+              run:
+              - 0.55
+              - 0.75
+        from: 77000000
+        why: 'cycle periods drawn from U[0.5, 0.7] s instead of U[0.6, 0.8] (stage
+          9''s multi_gait_kwargs repeated), centred on the presets'' 0.6 s, where
+          the bars are judged: at 76.0M the policy''s feet lag its clock at the short
+          end of the range it trains on and lead it at the long end, and it keeps
+          the schedule best in the middle. Under the walk at 1.0 m/s (3 episodes from
+          rest per period) the share of steps in contact over the first / second half
+          of each commanded swing (a late lift-off / an early touchdown) was 0.26
+          / 0.00 at 0.6 s, 0.16 / 0.08 at 0.7 s and 0.03 / 0.25 at 0.8 s, its agreement
+          0.932 / 0.902, 0.949 / 0.948 and 0.929 / 0.956. At 0.7 s against 0.6 s:
+          the walk at 1.5 m/s 0.949 / 0.948 against 0.913 / 0.884, the gallop at 1.0
+          m/s 0.934 / 0.882 against 0.872 / 0.912, the hop at 0.5 m/s 0.928 / 0.899
+          against 0.864 / 0.862. At 0.5 s nothing fell (walk, run, hop and gallop,
+          3 episodes each), the lag larger (first halves 0.19-0.49). The multi-gait
+          env''s standing preset moved from 0.8 s to 0.6 s with it, so that every
+          preset lies in the drawn range: at 76.0M standing held still alike at 0.5,
+          0.6 and 0.8 s (0.021 / 0.021 / 0.020 m/s, both feet down throughout, 5 episodes
+          each)'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
