@@ -171,6 +171,45 @@ def test_bad_forward_speeds_are_refused(ranges, message):
 
 
 @needs_model
+def test_zero_command_probs_set_a_familys_share_of_zero_commands():
+    # The single-gait hop learned to hop in place once half of its commands were zero
+    # (docs/training/hop.md): a recipe can ask the same of the multi-gait hop alone.
+    hoppy = (
+        gym.make("CassieMultiGait-v0", multi_gait_kwargs={"zero_command_probs": {"hop": 0.5}})
+        .get_wrapper_attr("sample_command")
+        .__self__
+    )
+    assert hoppy.env.unwrapped.zero_command_prob == pytest.approx(0.1)
+    rng = np.random.default_rng(9)
+    zeros = {name: 0 for name in ("walk", "hop", "gallop", "run")}
+    draws = 1000
+    for _ in range(draws):
+        for family in zeros:
+            command = hoppy.sample_command(rng, multi_gait_spec(family))
+            if command.any():
+                low, high = FAMILY_FORWARD_SPEEDS[family]
+                assert low <= command[0] <= high, (family, command)
+            zeros[family] += not command.any()
+    assert zeros["hop"] / draws == pytest.approx(0.5, abs=0.05)
+    for family in ("walk", "gallop", "run"):  # the inner env's share, as before
+        assert zeros[family] / draws == pytest.approx(0.1, abs=0.03), family
+
+
+@needs_model
+@pytest.mark.parametrize(
+    ("probs", "message"),
+    [
+        ({"stand": 0.5}, "takes shares for walk, run, hop, gallop"),
+        ({"hop": 1.5}, r"zero_command_probs\['hop'\] must be a probability in \[0, 1\]"),
+        ({"run": "often"}, r"zero_command_probs\['run'\] must be a probability"),
+    ],
+)
+def test_bad_zero_command_probs_are_refused(probs, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make("CassieMultiGait-v0", multi_gait_kwargs={"zero_command_probs": probs})
+
+
+@needs_model
 def test_swing_ranges_move_a_familys_swings_and_keep_the_other_draws():
     # A run asked for more flight: its swings move into (0.6, 0.75), every other draw (and
     # which family each draw is) stays as it was.

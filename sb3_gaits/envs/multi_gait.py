@@ -122,6 +122,29 @@ def _swing_ranges(ranges: Mapping[str, tuple[float, float]]) -> dict[str, tuple[
     return checked
 
 
+def _zero_command_probs(probs: Mapping[str, float]) -> dict[str, float]:
+    """``probs`` as floats, or ``ValueError`` naming a family that cannot take one or a share
+    outside [0, 1]."""
+    moving = [name for name in FAMILY_FORWARD_SPEEDS if name != "stand"]
+    checked = {}
+    for family, value in probs.items():
+        if family not in moving:
+            raise ValueError(
+                f"zero_command_probs takes shares for {', '.join(moving)} (standing is "
+                f"always commanded zero), got {family!r}"
+            )
+        try:
+            share = float(value)
+        except (TypeError, ValueError):
+            share = math.nan
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(
+                f"zero_command_probs[{family!r}] must be a probability in [0, 1], got {value!r}"
+            )
+        checked[family] = share
+    return checked
+
+
 def _drawn_swings(swing_range: tuple[float, float], family: str) -> tuple[float, float]:
     """The part of ``swing_range`` a locomotion family's swings are drawn from: walk's below
     0.5, run's from 0.5 on, all of it for hop and gallop."""
@@ -187,13 +210,13 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
     | swing ratio | U(``stand_swing_range``) with ``stand_prob``, else U(``swing_range``) (*) |
     | offsets | theta_left 0; theta_right 0, 0.5 or U(``gallop_offset_range``) (**) |
     | period | U(``period_range``) s |
-    | command | vx ~ U(``forward_speeds`` of :func:`gait_family`), vy as the inner env |
+    | command | vx ~ U(``forward_speeds`` of :func:`gait_family`), vy as the inner env (***) |
 
     (*) then moved into the family's ``swing_ranges``, for a family that has one.
     (**) by ``offset_probs``.
-
-    The command is zero when standing and with the inner env's ``zero_command_prob``; an inner
-    env built with a fixed ``command=`` keeps it.
+    (***) or zero: always when standing, else with the family's ``zero_command_probs`` share
+    (the inner env's ``zero_command_prob`` for a family without one); an inner env built with
+    a fixed ``command=`` keeps it.
 
     Every preset of :data:`MULTI_GAIT_NAMES` lies inside these ranges. With ``gait=`` (a name
     of :data:`MULTI_GAIT_NAMES` or a two-phase :class:`GaitSpec`) that gait is kept: no draws,
@@ -224,6 +247,10 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         below 0.5, run's from 0.5 on, all of it for hop and gallop) into its range, so the
         families keep their shares, the other families' draws stay number for number, and a
         run asked for more flight is e.g. ``{"run": (0.6, 0.75)}``.
+    :param zero_command_probs: the share of commands that are zero (the gait in place) for
+        some of the families walk, run, hop and gallop, replacing the inner env's
+        ``zero_command_prob`` for them, e.g. ``{"hop": 0.5}``: the single-gait hop learned to
+        hop in place once half of its episodes were commanded zero (docs/training/hop.md).
     :param offset_probs: probabilities of theta_right 0 (hop), 0.5 (walk, run) and
         U(``gallop_offset_range``) (gallop and the gaits between), summing to 1; None draws
         each a third of the time (the draws of earlier versions, number for number).
@@ -259,6 +286,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         gallop_offset_range: tuple[float, float] = (0.0, 0.5),
         forward_speeds: Mapping[str, tuple[float, float]] | None = None,
         swing_ranges: Mapping[str, tuple[float, float]] | None = None,
+        zero_command_probs: Mapping[str, float] | None = None,
         period: float | None = None,
         kappa: float = DEFAULT_KAPPA,
         random_start_phase: bool = True,
@@ -294,6 +322,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         self.offset_probs = offset_probs
         self.forward_speeds = _forward_speeds(forward_speeds or {})
         self.swing_ranges = _swing_ranges(swing_ranges or {})
+        self.zero_command_probs = _zero_command_probs(zero_command_probs or {})
         if period is not None and gait is None:
             raise ValueError(
                 f"period={period!r} sets the cadence of a commanded gait: give gait= as well "
@@ -364,7 +393,8 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         """A command for ``gait`` from its family's range (see the class docstring)."""
         inner = self.env.unwrapped
         family = gait_family(gait)
-        if family == "stand" or rng.random() < inner.zero_command_prob:
+        zero_prob = self.zero_command_probs.get(family, inner.zero_command_prob)
+        if family == "stand" or rng.random() < zero_prob:
             return np.zeros(2)
         vx = rng.uniform(*self.forward_speeds[family])
         return np.array([vx, rng.uniform(*inner.command_range[1])])
