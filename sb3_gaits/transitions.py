@@ -24,6 +24,7 @@ its target to the episode's end, and the same criteria are applied to those stre
 from __future__ import annotations
 
 import json
+import math
 from collections import Counter, defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -54,6 +55,9 @@ class Stretch:
     times: list[float] = field(default_factory=list)
     agreement: list[float] = field(default_factory=list)
     fell: bool = False
+    #: the forward commands (m/s) before and after the switch, NaN where not known.
+    source_command: float = math.nan
+    target_command: float = math.nan
 
     def measured_agreement(self, settle_after: float) -> float:
         t = np.asarray(self.times)
@@ -62,9 +66,17 @@ class Stretch:
         return float(a[keep].mean()) if keep.any() else float("nan")
 
     def describe_fall(self) -> str:
-        """Where this stretch fell, e.g. ``hop -> run, 2.30 s after the switch``."""
+        """Where this stretch fell, e.g. ``hop at 0.30 m/s -> run at 1.80 m/s, 2.30 s after
+        the switch`` (the commands where known: a fall may depend on the speeds)."""
+
+        def gait(name: str, command: float) -> str:
+            return f"{name} at {command:.2f} m/s" if math.isfinite(command) else name
+
         after = (self.times[-1] if self.times else self.start) - self.start
-        return f"{self.source} -> {self.target}, {after:.2f} s after the switch"
+        return (
+            f"{gait(self.source, self.source_command)} -> "
+            f"{gait(self.target, self.target_command)}, {after:.2f} s after the switch"
+        )
 
     def settling_time(self, threshold: float, cycle_steps: int) -> float:
         a = np.asarray(self.agreement)
@@ -95,11 +107,14 @@ class Timeline:
     gaits: list[str] = field(default_factory=list)
     contact: list[tuple[bool, bool]] = field(default_factory=list)
     expected_stance: list[tuple[bool, bool]] = field(default_factory=list)
+    commands: list[float] = field(default_factory=list)
     fell: bool = False
 
-    def add(self, t: float, gait: str, info: dict) -> None:
+    def add(self, t: float, gait: str, info: dict, command: float = math.nan) -> None:
+        """Record one step: its end time, gait, forward command (m/s) and ``info``'s contacts."""
         self.times.append(t)
         self.gaits.append(gait)
+        self.commands.append(float(command))
         self.contact.append(tuple(np.asarray(info["foot_contact"], dtype=bool).tolist()))
         self.expected_stance.append(tuple(np.asarray(info["expected_stance"], dtype=bool).tolist()))
 
@@ -113,7 +128,15 @@ class Timeline:
         out: list[Stretch] = []
         for i in range(1, len(self.gaits)):
             if self.gaits[i] != self.gaits[i - 1]:
-                out.append(Stretch(self.gaits[i - 1], self.gaits[i], self.times[i - 1]))
+                out.append(
+                    Stretch(
+                        self.gaits[i - 1],
+                        self.gaits[i],
+                        self.times[i - 1],
+                        source_command=self.commands[i - 1],
+                        target_command=self.commands[i],
+                    )
+                )
             if out:
                 out[-1].times.append(self.times[i])
                 out[-1].agreement.append(float(agreement[i]))
@@ -407,7 +430,7 @@ def run_gait_sequence(
         start = done
         info = infos[0]
         t += info["step_record"].dt
-        timeline.add(t, sequence[current].gait, info)
+        timeline.add(t, sequence[current].gait, info, command=sequence[current].vx)
         if on_step is not None:
             on_step(step)
         step += 1

@@ -46,6 +46,20 @@ def test_table_and_bar():
     assert "fell: hop -> run, 2.00 s after the switch" in result.text().splitlines()
 
 
+def test_a_timelines_transitions_carry_the_commands_on_either_side_of_the_switch():
+    timeline = Timeline()
+    for k in range(80):  # 1 s of walk at 1.2 m/s, then stand (commanded zero) until a fall
+        gait, command = ("walk", 1.2) if k < 40 else ("stand", 0.0)
+        stance = (k % 24 < 14, (k + 12) % 24 < 14)
+        timeline.add(
+            0.025 * (k + 1), gait, {"foot_contact": stance, "expected_stance": stance}, command
+        )
+    timeline.fell = True
+    (fall,) = timeline.stretches()
+    assert (fall.source_command, fall.target_command) == (1.2, 0.0)
+    assert fall.describe_fall() == "walk at 1.20 m/s -> stand at 0.00 m/s, 1.00 s after the switch"
+
+
 def test_the_gait_diagram_labels_each_gait_and_marks_each_switch():
     timeline = Timeline()
     for k in range(120):  # 1.5 s of walk, then 1.5 s of hop
