@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2399533633
+    - 96079814
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieMultiGait-v0_1/rl_model_77000000_steps.zip
+    - logs/ppo_lstm/CassieMultiGait-v0_3/rl_model_86500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

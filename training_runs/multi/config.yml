@@ -315,6 +315,45 @@
           preset lies in the drawn range: at 76.0M standing held still alike at 0.5,
           0.6 and 0.8 s (0.021 / 0.021 / 0.020 m/s, both feet down throughout, 5 episodes
           each)'
+      - env_kwargs:
+          multi_gait_kwargs:
+            forward_speeds:
+              hop:
+              - -0.5
+              - 1.0
+            gallop_offset_range:
+            - 0.15
+            - 0.35
+            offset_probs:
+            - 0.4
+            - 0.3
+            - 0.3
+            period_range:
+            - 0.5
+            - 0.7
+            swing_ranges:
+              gallop:
+              - 0.4
+              - 0.6
+              run:
+              - 0.55
+              - 0.75
+            zero_command_probs:
+              hop: 0.5
+        from: 86500000
+        why: 'half the hops commanded in place (zero_command_probs {hop: 0.5}; stage
+          14''s multi_gait_kwargs repeated), the share the single-gait hop met its
+          bar under a zero command with (docs/training/hop.md: 12 of 16 criteria with
+          a tenth of its commands zero, 13 with a quarter, 13 to 16 with a half, all
+          16 6.75M samples on). Here a hop was 34% of the draws and a tenth of those
+          were zero, 3.4% of all. The hop under a zero command was the one gait not
+          moving under stage 14: bar agreement 0.821 / 0.837 at 80.0M, 0.80 / 0.80
+          at 83.0M, 0.807 / 0.804 at 85.0M (bar 0.9), duty 0.68-0.70 against 0.5,
+          1.29-1.41 touchdowns a cycle; the hop''s training agreement 0.751-0.766
+          in every 1M bin from 77M to 86M. At 85.0M (3 episodes from rest) a foot
+          was down in 37% / 40% of its commanded-swing steps, lightly (median 82 /
+          61 N against 366 / 370 N in stance), where the run''s and the gallop''s
+          right foot''s swing contacts bear their weight (median 193-411 N)'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
