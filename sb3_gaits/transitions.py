@@ -99,9 +99,10 @@ class GaitSegment:
 
 @dataclass
 class Timeline:
-    """Every step of one episode: time (s, at the step's end), the gait in force, each foot's
-    measured contact and commanded stance, and whether it ended in a fall; what
-    :func:`gait_diagram_figure` draws and :meth:`stretches` cuts into transitions."""
+    """Every step of one episode: time (s, at the step's end), the gait and forward command
+    (m/s) in force, each foot's measured contact and commanded stance, and whether it ended in
+    a fall; what :func:`gait_diagram_figure` draws and :meth:`stretches` cuts into
+    transitions."""
 
     times: list[float] = field(default_factory=list)
     gaits: list[str] = field(default_factory=list)
