@@ -60,6 +60,20 @@ def _as_pair(value: Any) -> tuple[float, float]:
     return low, high
 
 
+#: The families a per-family option of the moving gaits may name: all but standing.
+MOVING_FAMILIES = tuple(name for name in FAMILY_FORWARD_SPEEDS if name != "stand")
+
+
+def _check_family(
+    option: str, family: str, families: Sequence[str], instead: str, what: str = "ranges"
+) -> None:
+    """``ValueError`` naming ``family`` if ``option`` cannot take one for it."""
+    if family not in families:
+        raise ValueError(
+            f"{option} takes {what} for {', '.join(families)} ({instead}), got {family!r}"
+        )
+
+
 def _family_pairs(
     option: str, ranges: Mapping[str, Any], families: Sequence[str], instead: str
 ) -> list[tuple[str, Any, float, float]]:
@@ -67,10 +81,7 @@ def _family_pairs(
     pair of numbers), or ``ValueError`` naming a family not in ``families``."""
     pairs = []
     for family, value in ranges.items():
-        if family not in families:
-            raise ValueError(
-                f"{option} takes ranges for {', '.join(families)} ({instead}), got {family!r}"
-            )
+        _check_family(option, family, families, instead)
         pairs.append((family, value, *_as_pair(value)))
     return pairs
 
@@ -78,10 +89,9 @@ def _family_pairs(
 def _forward_speeds(ranges: Mapping[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
     """:data:`FAMILY_FORWARD_SPEEDS` with ``ranges`` replacing some families' ranges, or
     ``ValueError`` naming a family that cannot take one or a range that is not low <= high."""
-    moving = [name for name in FAMILY_FORWARD_SPEEDS if name != "stand"]
     speeds = dict(FAMILY_FORWARD_SPEEDS)
     for family, value, low, high in _family_pairs(
-        "forward_speeds", ranges, moving, "standing is commanded zero"
+        "forward_speeds", ranges, MOVING_FAMILIES, "standing is commanded zero"
     ):
         if not (math.isfinite(low) and math.isfinite(high) and low <= high):
             raise ValueError(
@@ -125,14 +135,15 @@ def _swing_ranges(ranges: Mapping[str, tuple[float, float]]) -> dict[str, tuple[
 def _zero_command_probs(probs: Mapping[str, float]) -> dict[str, float]:
     """``probs`` as floats, or ``ValueError`` naming a family that cannot take one or a share
     outside [0, 1]."""
-    moving = [name for name in FAMILY_FORWARD_SPEEDS if name != "stand"]
     checked = {}
     for family, value in probs.items():
-        if family not in moving:
-            raise ValueError(
-                f"zero_command_probs takes shares for {', '.join(moving)} (standing is "
-                f"always commanded zero), got {family!r}"
-            )
+        _check_family(
+            "zero_command_probs",
+            family,
+            MOVING_FAMILIES,
+            "standing is always commanded zero",
+            what="shares",
+        )
         try:
             share = float(value)
         except (TypeError, ValueError):
