@@ -1,0 +1,66 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 9600
+  - - callback
+    - - sb3_gaits.callbacks.GaitMonitorCallback
+      - sb3_gaits.callbacks.TrainingProgressCallback
+  - - clip_range
+    - 0.2
+  - - ent_coef
+    - 0.0
+  - - env_kwargs
+    - foot_force_scale: 100.0
+      physics_dt: 520Hz
+  - - gae_lambda
+    - 0.95
+  - - gamma
+    - 0.99
+  - - learning_rate
+    - 0.0001
+  - - max_grad_norm
+    - 0.5
+  - - max_trajectory_length
+    - 300
+  - - mirror_coef
+    - 0.4
+  - - n_envs
+    - 2
+  - - n_epochs
+    - 4
+  - - n_steps
+    - 25000
+  - - n_timesteps
+    - 150000000.0
+  - - normalize
+    - dict(norm_obs=True, norm_reward=False)
+  - - policy
+    - PDGainLstmPolicy
+  - - policy_kwargs
+    - dict(optimizer_kwargs=dict(eps=1e-6))
+  - - schedule
+    - - env_kwargs:
+          command_range:
+          - - 0.0
+            - 1.2
+          - - -0.3
+            - 0.3
+          moving_start_prob: 0.25
+          speed_error_scale: 1.0
+          weights:
+            bipedal: 1.5
+            cmd: 1.0
+        from: 0
+        hyperparams:
+          learning_rate: 0.0001
+        why: 'the hop''s lesson for a gait the walk must leave: E[R_bipedal] weight
+          1.5 over R_cmd 1.0 (at the walk''s own weights the hop walked and stood
+          for 7.5M samples); the bar''s speeds, 0.5 and 1.0 m/s, inside the commands
+          (0 to 1.2 m/s); the walk''s speed kernel of 1.0 m/s and a quarter of the
+          episodes starting in motion, as the walk and the hop trained; the paper''s
+          learning rate'
+  - - target_kl
+    - 0.02
+  - - trajectories_per_batch
+    - 32
+  - - vf_coef
+    - 0.5
