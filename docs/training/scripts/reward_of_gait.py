@@ -43,7 +43,7 @@ def mean_reward_components(
     for seed in range(episodes):
         env.seed(seed)
         obs, state, start = env.reset(), None, np.ones(1, dtype=bool)
-        for step in range(steps):
+        for _ in range(steps):
             action, state = model.predict(obs, state=state, episode_start=start, deterministic=True)
             obs, reward, done, infos = env.step(action)
             start = done
@@ -53,7 +53,8 @@ def mean_reward_components(
             sums["total"] = sums.get("total", 0.0) + float(reward[0])
             count += 1
             if done[0]:
-                falls += step < steps - 1  # ended before the time limit
+                # a fall as GaitRecord and the bar count one, not the time limit
+                falls += bool(infos[0].get("fell") or infos[0].get("physics_error"))
                 break
     env.close()
     return {name: total / count for name, total in sums.items()}, falls
