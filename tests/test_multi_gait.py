@@ -209,6 +209,56 @@ def test_bad_zero_command_probs_are_refused(probs, message):
         gym.make("CassieMultiGait-v0", multi_gait_kwargs={"zero_command_probs": probs})
 
 
+CMD_TERMS = ("reward_x_speed", "reward_y_speed", "reward_orientation")
+
+
+@needs_model
+def test_family_weights_reweigh_only_the_steps_of_their_family():
+    # R_cmd off under hop: the hop's steps lose their command terms, the walk's keep theirs,
+    # and set_gait carries the weights over with the family mid-episode.
+    kwargs = dict(gait="hop", command=(0.5, 0.0), dynamics_randomization=False)
+    plain = gym.make("CassieMultiGait-v0", **kwargs)
+    eased = gym.make(
+        "CassieMultiGait-v0", **kwargs, multi_gait_kwargs={"family_weights": {"hop": {"cmd": 0}}}
+    )
+    for env in (plain, eased):
+        env.reset(seed=3)
+    action = np.zeros(plain.action_space.shape, dtype=np.float32)
+    for step in range(6):
+        if step == 3:
+            for env in (plain, eased):
+                env.get_wrapper_attr("set_gait")("walk")
+        (_, r_plain, *_, i_plain), (_, r_eased, *_, i_eased) = (
+            plain.step(action),
+            eased.step(action),
+        )
+        assert i_plain["gait_family"] == i_eased["gait_family"] == ("hop" if step < 3 else "walk")
+        cmd = sum(i_plain[name] for name in CMD_TERMS)
+        assert cmd < 0  # the robot stands still under a 0.5 m/s command
+        if step < 3:
+            assert all(i_eased[name] == 0 for name in CMD_TERMS)
+            assert r_eased == pytest.approx(r_plain - cmd)
+        else:
+            assert r_eased == pytest.approx(r_plain)
+            for name in CMD_TERMS:
+                assert i_eased[name] == pytest.approx(i_plain[name])
+
+
+@needs_model
+@pytest.mark.parametrize(
+    ("weights", "message"),
+    [
+        ({"skip": {"cmd": 1.0}}, "family_weights takes weights for stand, walk, run, hop"),
+        ({"hop": {"speed": 1.0}}, r"family_weights\['hop'\]: unknown reward weight"),
+        ({"hop": {"cmd": -1.0}}, r"family_weights\['hop'\]: reward weight cmd must be"),
+        ({"hop": 1.0}, r"family_weights\['hop'\] must map reward weight names to numbers"),
+    ],
+)
+def test_bad_family_weights_are_refused(weights, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make("CassieMultiGait-v0", multi_gait_kwargs={"family_weights": weights})
+
+
 @needs_model
 def test_swing_ranges_move_a_familys_swings_and_keep_the_other_draws():
     # A run asked for more flight: its swings move into (0.6, 0.75), every other draw (and

@@ -156,6 +156,28 @@ def _zero_command_probs(probs: Mapping[str, float]) -> dict[str, float]:
     return checked
 
 
+def _family_weights(
+    weights: RewardWeights, overrides: Mapping[str, Mapping[str, float]]
+) -> dict[str, RewardWeights]:
+    """``weights`` with each family's ``overrides`` in place, or ``ValueError`` naming a family
+    that is not one or a weight that is not a :class:`RewardWeights` field."""
+    checked = {}
+    for family, changes in overrides.items():
+        _check_family(
+            "family_weights", family, tuple(FAMILY_FORWARD_SPEEDS), "every family", "weights"
+        )
+        if not isinstance(changes, Mapping):
+            raise ValueError(
+                f"family_weights[{family!r}] must map reward weight names to numbers, "
+                f"e.g. {{'cmd': 1.0}}, got {changes!r}"
+            )
+        try:
+            checked[family] = RewardWeights.coerce({**dataclasses.asdict(weights), **changes})
+        except ValueError as error:
+            raise ValueError(f"family_weights[{family!r}]: {error}") from None
+    return checked
+
+
 def _drawn_swings(swing_range: tuple[float, float], family: str) -> tuple[float, float]:
     """The part of ``swing_range`` a locomotion family's swings are drawn from: walk's below
     0.5, run's from 0.5 on, all of it for hop and gallop."""
@@ -269,6 +291,11 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         0 <= low <= high <= 0.5 (a draw within 0.05 of 0 or 0.5 counts as a hop, walk or
         run); e.g. ``(0.15, 0.35)`` gathers the gallops around the preset's 0.25. The same
         random numbers are used whatever the range.
+    :param family_weights: reward weights of some of the families stand, walk, run, hop and
+        gallop, each a mapping of :class:`RewardWeights` fields replacing those of ``weights``
+        for the steps taken under that family's gait, e.g. ``{"hop": {"cmd": 1.0}}``: the
+        single-gait hop trained with R_cmd at 1.0 where the multi-gait run holds 3.0. A
+        step's family is that of the gait commanded at it (``info["gait_family"]``).
     :param period: the cycle period of the commanded gaits, s, replacing theirs (the one given
         as ``gait=`` and those :meth:`set_gait` commands): the same gaits at another cadence,
         e.g. ``period=0.7``; None keeps each gait's own. Only with ``gait=``: drawn gaits take
@@ -298,6 +325,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         forward_speeds: Mapping[str, tuple[float, float]] | None = None,
         swing_ranges: Mapping[str, tuple[float, float]] | None = None,
         zero_command_probs: Mapping[str, float] | None = None,
+        family_weights: Mapping[str, Mapping[str, float]] | None = None,
         period: float | None = None,
         kappa: float = DEFAULT_KAPPA,
         random_start_phase: bool = True,
@@ -357,6 +385,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
             omega_scaled=omega_scaled,
             foot_force_exponent=foot_force_exponent,
         )
+        self.family_weights = _family_weights(self.weights, family_weights or {})
 
     def set_gait(self, gait: str | GaitSpec) -> None:
         """Command ``gait`` (a name of :data:`MULTI_GAIT_NAMES` or a two-phase spec, at the
@@ -460,6 +489,7 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
             q_hop_symmetry(float(err_sym), *self.gait.offsets),
         ]
         coefficients = self.gait.expected_coefficients(self.phi)
+        weights = self.family_weights.get(self.family, self.weights)
         return multi_gait_reward(
-            coefficients, np.concatenate([q, transition]), self._omega, self.weights
+            coefficients, np.concatenate([q, transition]), self._omega, weights
         )
