@@ -7,7 +7,19 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from sb3_gaits.bar import BARS
 from sb3_gaits.rewards.gait import GAITS, make_gait
+
+
+def _positive_int(text: str) -> int:
+    """An argparse type: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}")
+    return value
 
 
 def _progress(text: str) -> None:
@@ -30,6 +42,7 @@ def _plot_gait(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from sb3_gaits.bar import all_passed, get_bar, verdict_table
     from sb3_gaits.evaluation import evaluate_agent, result_json, save_force_figure
+    from sb3_gaits.fidelity import contact_strips
 
     try:
         bar = get_bar(args.bar) if args.bar else None
@@ -57,6 +70,15 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.figure:
         print(f"wrote {save_force_figure(result, args.figure)}", file=sys.stderr)
     print(result_json(result) if args.json else result.table())
+    if args.contacts:
+        out = sys.stderr if args.json else sys.stdout
+        for vx, records in result.records.items():
+            print(
+                f"\nvx {vx:.2f}, episode 1 (seed {args.seed}): commanded stance (cmd) and "
+                f"measured contact (got), a character per step",
+                file=out,
+            )
+            print(contact_strips(records[0], args.contacts) or "no whole cycle", file=out)
     if bar is not None:
         verdicts = bar.check(result.rows)
         print(verdict_table(verdicts), file=sys.stderr if args.json else sys.stdout)
@@ -297,8 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluate.add_argument(
         "--bar",
-        help="check the gait-fidelity bar of this gait (walk, hop, run, gallop, stand); exit "
-        "status 1 if not met",
+        help=f"check the gait-fidelity bar of this gait ({', '.join(BARS)}); exit status 1 if "
+        "not met",
     )
     evaluate.add_argument("--episodes", type=int, default=5, help="episodes per speed (default: 5)")
     evaluate.add_argument(
@@ -309,6 +331,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluate.add_argument("--seed", type=int, default=0, help="first episode's seed (default: 0)")
     evaluate.add_argument("--figure", help="write the Fig. 5 force profile to this image")
+    evaluate.add_argument(
+        "--contacts",
+        type=_positive_int,
+        metavar="N",
+        help="also print each foot's commanded stance and measured contact, a character per "
+        "step, over the last N whole cycles of each speed's first episode",
+    )
     evaluate.add_argument("--json", action="store_true", help="print the rows as JSON")
     _add_env_kwargs(evaluate)
     evaluate.add_argument(

@@ -187,6 +187,26 @@ def gait_fidelity(
     }
 
 
+def contact_strips(record: GaitRecord, cycles: int = 3) -> str:
+    """Each foot's commanded stance and measured contact over the last ``cycles`` whole cycles
+    of ``record``, one character a step (``#`` stance or contact, ``.`` swing or none), the
+    cycles one under another: where a foot leaves its schedule reads at a glance, as an
+    extra stance inside a swing, a late lift-off or an early touchdown. Empty without a whole
+    cycle."""
+    if cycles < 1:
+        raise ValueError(f"cycles must be a whole number >= 1, got {cycles!r}")
+    contact = np.asarray(record.contact, dtype=bool).reshape(-1, 2)
+    expected = np.asarray(record.expected_stance, dtype=bool).reshape(-1, 2)
+    whole = complete_cycles(np.asarray(record.phi))
+    lines = []
+    for number, steps in list(enumerate(whole, start=1))[-cycles:]:
+        for foot, name in enumerate("LR"):
+            for label, row in (("cmd", expected[steps, foot]), ("got", contact[steps, foot])):
+                head = f"cycle {number}" if (foot, label) == (0, "cmd") else ""
+                lines.append(f"{head:>9}  {name} {label}  " + "".join("#" if x else "." for x in row))
+    return "\n".join(lines)
+
+
 def _mean_or_nan(x: NDArray) -> float:
     # A schedule without swing (standing) has no swing steps to average.
     return float(np.mean(x)) if x.size else float("nan")

@@ -334,6 +334,23 @@ def test_evaluate_with_the_bar_reports_a_tiny_agent_as_failing(trained, capsys):
     assert "vx 1.50: no falls" in out and "FAIL" in out
 
 
+def test_evaluate_prints_the_contact_strips_of_each_speeds_first_episode(trained, capsys):
+    from sb3_gaits.evaluation import evaluate_agent
+    from sb3_gaits.fidelity import contact_strips
+
+    _, run = trained
+    record = evaluate_agent(run, speeds=[0.5], episodes=1, steps=60).records[0.5][0]
+    args = ["evaluate", str(run), "--speeds", "0.5", "--episodes", "1", "--steps", "60"]
+    assert cli_main([*args, "--contacts", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "vx 0.50, episode 1 (seed 0): commanded stance (cmd) and measured contact" in out
+    assert (contact_strips(record, 2) or "no whole cycle") in out
+    # With --json the strips go to stderr, so stdout stays JSON.
+    assert cli_main([*args, "--contacts", "2", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)[0]["vx"] == 0.5 and "measured contact" in captured.err
+
+
 def test_evaluate_json_is_strict(trained, capsys):
     _, run = trained
     cli_main(

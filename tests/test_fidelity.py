@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from sb3_gaits.fidelity import GaitRecord, gait_fidelity
+from sb3_gaits.fidelity import GaitRecord, complete_cycles, contact_strips, gait_fidelity
 from sb3_gaits.rewards import make_gait
 
 
@@ -245,3 +245,38 @@ def test_swing_halves_are_measured_per_foot():
     m = gait_fidelity(record, gallop.phase_offset, gallop.duty_factor())
     assert m["swing_contact_first_half_left"] > 0.3 and m["swing_contact_second_half_left"] == 0
     assert m["swing_contact_second_half_right"] > 0.3 and m["swing_contact_first_half_right"] == 0
+
+
+def test_contact_strips_draw_the_last_whole_cycles_step_by_step():
+    skip = make_gait("skip")
+
+    def contact_of(stance):
+        return stance
+
+    # On schedule, but the left foot puts down an extra stance in the middle of a long swing.
+    record = synthetic_record(skip, contact_of, lambda s: 300.0 * s, steps=170)
+    extra = 92  # steps 92-94: inside the left foot's long swing (0.2-0.6) of whole cycle 2
+    record.contact = [
+        (True, right) if step in range(extra, extra + 3) else (left, right)
+        for step, (left, right) in enumerate(record.contact)
+    ]
+    cycles = complete_cycles(np.asarray(record.phi))
+    assert len(cycles) == 3  # 170 steps of 25 ms hold three whole 1.0 s cycles
+    strips = contact_strips(record, cycles=2).splitlines()
+    assert len(strips) == 2 * 4  # two cycles, (cmd, got) for each foot
+    assert strips[0].startswith("  cycle 2  L cmd  ")
+    assert strips[4].startswith("  cycle 3  L cmd  ")
+    for line, (cycle, foot, source) in zip(
+        strips, [(c, f, s) for c in cycles[1:] for f in (0, 1) for s in ("cmd", "got")], strict=True
+    ):
+        row = np.asarray(record.expected_stance if source == "cmd" else record.contact)[cycle, foot]
+        assert line.split()[-1] == "".join("#" if x else "." for x in row)
+    # The extra stance lies in cycle 2 alone, in the left foot's measured strip.
+    cmd, got = strips[0].split()[-1], strips[1].split()[-1]
+    offset = extra - cycles[1].start
+    assert cmd[offset : offset + 3] == "..." and got[offset : offset + 3] == "###"
+    assert strips[5].split()[-1] == strips[4].split()[-1]  # cycle 3: the left foot on schedule
+    assert contact_strips(record, cycles=10).count("cycle") == 3  # as many as there are
+    assert contact_strips(synthetic_record(skip, contact_of, lambda s: s, steps=30)) == ""
+    with pytest.raises(ValueError, match="cycles must be a whole number >= 1"):
+        contact_strips(record, cycles=0)
