@@ -339,8 +339,8 @@ CassieGallop-v0: *paper
 #       logs/skip_start --gait skip
 #   python -m sb3_gaits.train --gait skip -i logs/skip_start/rl_model_0_steps.zip \
 #       --vec-env actor-workers
-# Untried: its stages are the lessons of the walk and hop runs, to be amended with what the
-# skip run shows (each amendment a stage, with its why).
+# Stage 0 holds the lessons of the walk and hop runs; the later stages amend it with what the
+# skip run showed (each amendment a stage, with its why).
 CassieSkip-v0:
   <<: *paper
   schedule:
@@ -357,3 +357,16 @@ CassieSkip-v0:
         speed_error_scale: 1.0
         weights: {cmd: 1.0, bipedal: 1.5}
       hyperparams: {learning_rate: 1.0e-4}
+    - from: 15_000_000
+      why: >-
+        E[R_bipedal] weight 1.5 -> 2.0 (R_cmd stays 1.0): the feet fill the skip's flights
+        with steps. In training the contact agreement gained 0.03 per 1M samples at 6-8M and
+        0.008 at 11-14.5M (0.775 at 14.5M, bar 0.9), each foot's duty stayed at 0.53-0.58
+        from 8M (bar 0.4 +- 0.1), and the cycles with two touchdowns per foot fell to 11-16%;
+        the contact strips (`sb3-gaits evaluate --contacts`, 1.0 m/s, at 7.75M and 9.75M) show
+        each foot putting down a third, weight-bearing stance in its long swing, where the
+        other foot should hop across a flight. The hop's agreement and duty moved within 1.25M
+        samples each time its E[R_bipedal] weight rose (0.6 -> 1.0 at 37.0M, -> 1.5 at 40.5M,
+        docs/training/hop.md)
+      env_kwargs:
+        weights: {cmd: 1.0, bipedal: 2.0}
