@@ -58,6 +58,21 @@
           (0 to 1.2 m/s); the walk''s speed kernel of 1.0 m/s and a quarter of the
           episodes starting in motion, as the walk and the hop trained; the paper''s
           learning rate'
+      - env_kwargs:
+          weights:
+            bipedal: 2.0
+            cmd: 1.0
+        from: 15000000
+        why: 'E[R_bipedal] weight 1.5 -> 2.0 (R_cmd stays 1.0): the feet fill the
+          skip''s flights with steps. In training the contact agreement gained 0.03
+          per 1M samples at 6-8M and 0.008 at 11-14.5M (0.775 at 14.5M, bar 0.9),
+          each foot''s duty stayed at 0.53-0.58 from 8M (bar 0.4 +- 0.1), and the
+          cycles with two touchdowns per foot fell to 11-16%; the contact strips (`sb3-gaits
+          evaluate --contacts`, 1.0 m/s, at 7.75M and 9.75M) show each foot putting
+          down a third, weight-bearing stance in its long swing, where the other foot
+          should hop across a flight. The hop''s agreement and duty moved within 1.25M
+          samples each time its E[R_bipedal] weight rose (0.6 -> 1.0 at 37.0M, ->
+          1.5 at 40.5M, docs/training/hop.md)'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
