@@ -203,7 +203,8 @@ def contact_strips(record: GaitRecord, cycles: int = 3) -> str:
         for foot, name in enumerate("LR"):
             for label, row in (("cmd", expected[steps, foot]), ("got", contact[steps, foot])):
                 head = f"cycle {number}" if (foot, label) == (0, "cmd") else ""
-                lines.append(f"{head:>9}  {name} {label}  " + "".join("#" if x else "." for x in row))
+                steps_drawn = "".join("#" if x else "." for x in row)
+                lines.append(f"{head:>9}  {name} {label}  {steps_drawn}")
     return "\n".join(lines)
 
 
