@@ -362,6 +362,8 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
         self.forward_speeds = _forward_speeds(forward_speeds or {})
         self.swing_ranges = _swing_ranges(swing_ranges or {})
         self.zero_command_probs = _zero_command_probs(zero_command_probs or {})
+        weights = RewardWeights.coerce(weights)
+        self.family_weights = _family_weights(weights, family_weights or {})
         if period is not None and gait is None:
             raise ValueError(
                 f"period={period!r} sets the cadence of a commanded gait: give gait= as well "
@@ -385,7 +387,6 @@ class MultiGaitWrapper(PeriodicGaitWrapper):
             omega_scaled=omega_scaled,
             foot_force_exponent=foot_force_exponent,
         )
-        self.family_weights = _family_weights(self.weights, family_weights or {})
 
     def set_gait(self, gait: str | GaitSpec) -> None:
         """Command ``gait`` (a name of :data:`MULTI_GAIT_NAMES` or a two-phase spec, at the
