@@ -41,7 +41,12 @@ def _plot_gait(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
     from sb3_gaits.bar import all_passed, get_bar, verdict_table
-    from sb3_gaits.evaluation import evaluate_agent, result_json, save_force_figure
+    from sb3_gaits.evaluation import (
+        evaluate_agent,
+        result_json,
+        save_force_figure,
+        save_gait_force_figure,
+    )
     from sb3_gaits.fidelity import contact_strips
 
     try:
@@ -69,6 +74,9 @@ def _evaluate(args: argparse.Namespace) -> int:
         return 2
     if args.figure:
         print(f"wrote {save_force_figure(result, args.figure)}", file=sys.stderr)
+    if args.gait_figure:
+        written = save_gait_force_figure(result, args.gait_figure, Path(args.agent).stem)
+        print(f"wrote {written}", file=sys.stderr)
     print(result_json(result) if args.json else result.table())
     if args.contacts:
         out = sys.stderr if args.json else sys.stdout
@@ -331,6 +339,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluate.add_argument("--seed", type=int, default=0, help="first episode's seed (default: 0)")
     evaluate.add_argument("--figure", help="write the Fig. 5 force profile to this image")
+    evaluate.add_argument(
+        "--gait-figure",
+        help="write the gait's phase plot and expected coefficients (as plot-gait draws them) "
+        "with the measured force profile beside them to this image",
+    )
     evaluate.add_argument(
         "--contacts",
         type=_positive_int,

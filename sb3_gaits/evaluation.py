@@ -301,6 +301,25 @@ def save_force_figure(result: EvaluationResult, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
+def save_gait_force_figure(result: EvaluationResult, path: str | Path, agent: str = "") -> Path:
+    """The commanded gait's phase plot and expected coefficients (paper Figs. 3 and 4) with the
+    agent's measured mean GRF per foot over the cycle (all speeds) beside them.
+
+    :param agent: the agent's name, for the measured panels' title.
+    """
+    from sb3_gaits.plotting import save_gait_figure
+
+    records = [r for rs in result.records.values() for r in rs]
+    speeds = ", ".join(f"{vx:g}" for vx in result.records)
+    who = f"{agent}: " if agent else ""
+    return save_gait_figure(
+        result.gait,
+        path,
+        measured_force=mean_force_profile(records),
+        measured_title=f"{who}measured mean GRF ({len(records)} episodes, vx {speeds} m/s)",
+    )
+
+
 def result_json(result: EvaluationResult) -> str:
     """The rows as strict JSON (undefined metrics, such as the offset of an agent that never
     lifts a foot, are null)."""

@@ -1,6 +1,7 @@
 """Figures: of a gait specification, the paper's Fig. 3 (polar phase intervals) and Fig. 4
-(expected phase coefficients of each foot over the cycle, hybrid phases shaded); of a
-training run, its learning curve. Headless."""
+(expected phase coefficients of each foot over the cycle, hybrid phases shaded), optionally
+with an agent's measured force profile beside them; of a training run, its learning curve.
+Headless."""
 
 from __future__ import annotations
 
@@ -47,16 +48,31 @@ def _shade_hybrid(ax, spec: GaitSpec, phi: np.ndarray) -> None:
         )
 
 
-def plot_gait(spec: GaitSpec, n_points: int = 1000) -> Figure:
-    """Draw the polar phase plot (Fig. 3) and the expected coefficients (Fig. 4) of ``spec``.
+def plot_gait(
+    spec: GaitSpec,
+    n_points: int = 1000,
+    measured_force: tuple[np.ndarray, np.ndarray] | None = None,
+    measured_title: str = "measured",
+) -> Figure:
+    """Draw the polar phase plot (Fig. 3) and the expected coefficients (Fig. 4) of ``spec``,
+    and, given an agent's measured force profile, that profile beside them on the same cycle
+    axis and hybrid-phase shading.
 
     :param spec: the gait.
     :param n_points: samples per cycle.
+    :param measured_force: ``(centers, profile)`` as
+        :func:`sb3_gaits.evaluation.mean_force_profile` returns them: bin centers on the cycle
+        (in [0, 1]) and each foot's mean contact-force norm in N, shape ``(bins, 2)``.
+    :param measured_title: the title of the measured panels (say whose and at which speeds).
+    :raises ValueError: when ``measured_force`` does not have that shape.
     """
+    if measured_force is not None:
+        _check_force_profile(measured_force)
     phi = np.linspace(0.0, 1.0, n_points)
     coef = spec.expected_coefficients(phi)
-    fig = plt.figure(figsize=(11, 4.8), layout="constrained")
-    grid = fig.add_gridspec(2, 2, width_ratios=[1, 2.2])
+    columns = [1, 2.2] if measured_force is None else [1, 2.2, 2.2]
+    fig = plt.figure(figsize=(11 if measured_force is None else 16, 4.8), layout="constrained")
+    grid = fig.add_gridspec(2, len(columns), width_ratios=columns)
 
     polar = fig.add_subplot(grid[:, 0], projection="polar")
     polar.set_theta_zero_location("N")
@@ -104,7 +120,42 @@ def plot_gait(spec: GaitSpec, n_points: int = 1000) -> Figure:
             ax.set_xlabel(r"cycle time $\phi$")
             handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in HYBRID_COLORS.values()]
             ax.legend(handles, list(HYBRID_COLORS), loc="lower right", fontsize=7, ncol=4)
+    if measured_force is not None:
+        _plot_measured_force(fig, grid, spec, phi, measured_force, measured_title)
     return fig
+
+
+def _check_force_profile(measured_force) -> None:
+    try:
+        centers, profile = (np.asarray(a, dtype=float) for a in measured_force)
+    except (TypeError, ValueError):
+        raise ValueError("measured_force must be a pair (centers, profile)") from None
+    if centers.ndim != 1 or profile.shape != (len(centers), 2) or len(centers) == 0:
+        raise ValueError(
+            f"measured_force must be bin centers of shape (bins,) and a profile of shape "
+            f"(bins, 2), one column per foot; got {centers.shape} and {profile.shape}"
+        )
+    if np.any((centers < 0) | (centers > 1)):
+        raise ValueError("measured_force's bin centers must lie on the cycle, in [0, 1]")
+
+
+def _plot_measured_force(fig, grid, spec: GaitSpec, phi, measured_force, title: str) -> None:
+    """The third column of :func:`plot_gait`: each foot's measured mean GRF over the cycle, on
+    the hybrid phases of the commanded schedule, so that force in a swing shows at a glance."""
+    centers, profile = (np.asarray(a, dtype=float) for a in measured_force)
+    # One force scale for both feet, so that the left-right comparison is honest.
+    top = 1.1 * float(np.nanmax(profile)) if np.any(np.isfinite(profile)) else 1.0
+    for foot, name in enumerate(FOOT_NAMES):
+        ax = fig.add_subplot(grid[foot, 2])
+        _shade_hybrid(ax, spec, phi)
+        ax.bar(centers, profile[:, foot], width=1 / len(centers), color="#4a4a4a", alpha=0.75)
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, max(top, 1.0))
+        ax.set_ylabel(f"{name} foot GRF (N)")
+        if foot == 0:
+            ax.set_title(title, fontsize=10)
+        else:
+            ax.set_xlabel(r"cycle time $\phi$")
 
 
 def save_figure(fig, path: str | Path) -> Path:
@@ -119,10 +170,10 @@ def save_figure(fig, path: str | Path) -> Path:
     return path
 
 
-def save_gait_figure(spec: GaitSpec, path: str | Path) -> Path:
-    """Render :func:`plot_gait` to ``path`` and return the path written (see
-    :func:`save_figure`)."""
-    return save_figure(plot_gait(spec), path)
+def save_gait_figure(spec: GaitSpec, path: str | Path, **plot_kwargs) -> Path:
+    """Render :func:`plot_gait` (``plot_kwargs`` go to it) to ``path`` and return the path
+    written (see :func:`save_figure`)."""
+    return save_figure(plot_gait(spec, **plot_kwargs), path)
 
 
 def save_learning_curve(curve_csv: Path, path: Path) -> Path:

@@ -12,7 +12,9 @@
    The optimizer state is dropped (a fresh optimizer is saved), which halves the file.
 3. Writes the evidence beside the README's figures (``docs/agents/NAME/``): the evaluation
    table with the bar's verdicts (``evaluation.txt``, ``evaluation.json``), the paper's Fig. 5
-   for the agent (``fig5.png``), the learning curve from a snapshot's ``learning_curve.csv``
+   for the agent (``fig5.png``), the gait's phase plot with the agent's measured force
+   profile beside it (``gait_and_force.png``, as ``evaluate --gait-figure`` draws it), the
+   learning curve from a snapshot's ``learning_curve.csv``
    (``learning_curve.png``) and a short headless-rendered GIF (``NAME.gif``).
 
 A multi-gait checkpoint (trained on ``CassieMultiGait-v0``) ships two ways:
@@ -46,6 +48,7 @@ from sb3_gaits.evaluation import (
     evaluate_agent,
     result_json,
     save_force_figure,
+    save_gait_force_figure,
 )
 from sb3_gaits.plotting import save_figure, save_learning_curve
 from sb3_gaits.run_folder import (
@@ -327,6 +330,7 @@ def _write_evidence(
     docs.mkdir(parents=True, exist_ok=True)
     _write_evaluation(docs, checkpoint, {evaluation.gait: evaluation}, episodes, steps)
     save_force_figure(evaluation.result, docs / "fig5.png")
+    save_gait_force_figure(evaluation.result, docs / "gait_and_force.png", agent.stem)
     _save_curve(checkpoint, curve_csv, docs)
     speeds = get_bar(evaluation.gait).speeds
     vx = float(speeds[len(speeds) // 2])

@@ -261,9 +261,19 @@ def test_evaluate_numbers_match_the_recorded_contacts(trained, tmp_path):
             "--json",
             "--figure",
             str(figure),
+            "--gait-figure",
+            str(tmp_path / "gait"),
         ]
     )
     assert code == 0 and figure.stat().st_size > 10_000
+    # The phase plot and coefficients with the measured profile beside them: a third column.
+    import matplotlib.image
+
+    from sb3_gaits.plotting import save_gait_figure
+    from sb3_gaits.rewards import GAITS
+
+    wide = matplotlib.image.imread(tmp_path / "gait.png").shape[1]
+    assert wide > matplotlib.image.imread(save_gait_figure(GAITS["walk"], tmp_path / "p")).shape[1]
 
 
 def test_evaluate_mirror_error_of_a_constant_policy(trained, tmp_path, capsys):

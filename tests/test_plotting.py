@@ -38,6 +38,44 @@ def test_plot_gait_unknown_name(tmp_path, capsys):
     assert not (tmp_path / "x.png").exists()
 
 
+def test_measured_force_is_drawn_beside_the_expected_coefficients():
+    from sb3_gaits.plotting import plot_gait, plt
+
+    centers = (np.arange(20) + 0.5) / 20
+    profile = np.stack([np.linspace(0, 300, 20), np.linspace(300, 0, 20)], axis=1)
+    profile[3, 1] = np.nan  # a bin no step fell in stays empty
+    plain = plot_gait(GAITS["skip"])
+    fig = plot_gait(GAITS["skip"], measured_force=(centers, profile), measured_title="agent X")
+    assert len(fig.axes) == len(plain.axes) + 2
+    measured = [ax for ax in fig.axes if ax.get_ylabel().endswith("GRF (N)")]
+    assert [ax.get_ylabel() for ax in measured] == ["left foot GRF (N)", "right foot GRF (N)"]
+    assert measured[0].get_title() == "agent X"
+    for foot, ax in enumerate(measured):
+        (bars,) = ax.containers
+        heights = np.array([bar.get_height() for bar in bars])
+        np.testing.assert_allclose(heights, profile[:, foot])
+        # Both feet on one force scale, above the largest bin.
+        assert ax.get_ylim() == pytest.approx((0, 330))
+    plt.close(plain)
+    plt.close(fig)
+
+
+@pytest.mark.parametrize(
+    ("measured", "message"),
+    [
+        ((np.linspace(0.1, 0.9, 5), np.zeros((5, 3))), r"profile of shape \(bins, 2\)"),
+        ((np.linspace(0.1, 0.9, 5), np.zeros((4, 2))), r"got \(5,\) and \(4, 2\)"),
+        ((np.linspace(0.5, 1.5, 5), np.zeros((5, 2))), r"in \[0, 1\]"),
+        ((np.zeros(5),), "a pair"),
+    ],
+)
+def test_a_malformed_force_profile_is_refused(measured, message):
+    from sb3_gaits.plotting import plot_gait
+
+    with pytest.raises(ValueError, match=message):
+        plot_gait(GAITS["walk"], measured_force=measured)
+
+
 def test_python_dash_m_runs_headless(tmp_path):
     out = tmp_path / "hop.png"
     subprocess.run(
