@@ -10,7 +10,9 @@ scalars logged in that span (drawn in ``learning_curve.png``).
 A run resumed from an earlier snapshot is snapshotted with ``--offset N`` (the samples before
 it): the curve already in ``DEST`` keeps its rows up to N, and the new run's rows follow, so
 one CSV spans every interruption. The curve ends at the copied checkpoint: what the run
-logged after it is left out, since a resumed run trains that span again.
+logged after it is left out, since a resumed run trains that span again; for the same reason,
+in a TensorBoard folder that several resumes appended to, each event file's values give way
+to a later file's from the step that file starts at.
 """
 
 from __future__ import annotations
@@ -51,18 +53,36 @@ def monitor_episodes(run: Path) -> np.ndarray:
 
 
 def tensorboard_scalars(tb_dir: Path | None) -> dict[str, list[tuple[int, float]]]:
+    """The gait scalars (``TB_TAGS``) logged under ``tb_dir``, as (step, value) per tag.
+
+    A resumed run appends a new event file to the same folder; where it logs steps that an
+    earlier file logged too (the earlier process ran past the checkpoint the run resumed
+    from), the earlier values are the abandoned span's, so a later file (by the wall time of
+    its first event) supersedes every earlier one from its own first step on.
+    """
     if tb_dir is None or not tb_dir.exists():
         return {}
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    scalars: dict[str, list[tuple[int, float]]] = {}
+    files = []
     for events in tb_dir.rglob("events.out.tfevents.*"):
         accumulator = EventAccumulator(str(events), size_guidance={"scalars": 0}).Reload()
-        for tag in accumulator.Tags()["scalars"]:
-            if tag in TB_TAGS:
-                scalars.setdefault(tag, []).extend(
-                    (e.step, e.value) for e in accumulator.Scalars(tag)
-                )
+        logged = {
+            tag: accumulator.Scalars(tag)
+            for tag in accumulator.Tags()["scalars"]
+            if tag in TB_TAGS and accumulator.Scalars(tag)
+        }
+        if logged:
+            started = min(e.wall_time for values in logged.values() for e in values)
+            first_step = min(e.step for values in logged.values() for e in values)
+            files.append((started, first_step, logged))
+    scalars: dict[str, list[tuple[int, float]]] = {}
+    for _, first_step, logged in sorted(files, key=lambda f: f[0]):
+        scalars = {
+            tag: [(s, v) for s, v in values if s < first_step] for tag, values in scalars.items()
+        }
+        for tag, values in logged.items():
+            scalars.setdefault(tag, []).extend((e.step, e.value) for e in values)
     return scalars
 
 

@@ -638,6 +638,28 @@ def test_learning_curve_ends_at_the_snapshot_checkpoint(tmp_path):
     assert kept[1]["episode_reward_mean"] == 2.0  # the episode at 90,000 samples is left out
 
 
+def test_a_resumed_runs_tensorboard_file_supersedes_the_abandoned_span(tmp_path):
+    """Two processes logged into one folder: the first ran to 100k, the run resumed at 60k."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from sb3_gaits.snapshot import tensorboard_scalars
+
+    # The resumed process's file sorts first by name: the order must come from the wall times.
+    for suffix, value, steps, start in (
+        ("b", 1.0, range(10_000, 110_000, 10_000), 1000.0),
+        ("a", 2.0, range(70_000, 130_000, 10_000), 5000.0),
+    ):
+        writer = SummaryWriter(str(tmp_path), filename_suffix=suffix)
+        for i, step in enumerate(steps):
+            writer.add_scalar("gait/contact_agreement", value, step, walltime=start + i)
+            writer.add_scalar("gait/not_a_curve_tag", value, step, walltime=start + i)
+        writer.close()
+    (values,) = tensorboard_scalars(tmp_path).values()
+    assert sorted(values) == [(s, 1.0) for s in range(10_000, 70_000, 10_000)] + [
+        (s, 2.0) for s in range(70_000, 130_000, 10_000)
+    ]
+
+
 def _normalized_reset(env_id: str, stats: Path):
     """The first observation of ``env_id`` under frozen ``stats``, and the env's layout."""
     from sb3_gaits.evaluation import make_eval_env
