@@ -21,10 +21,10 @@ A multi-gait checkpoint (trained on ``CassieMultiGait-v0``) ships two ways:
 
 - ``--gait multi``: every gait of ``MULTI_GAIT_NAMES`` against its bar and the transition bar
   (:mod:`sb3_gaits.transitions`); the agent goes to ``CassieMultiGait-v0_1`` only if all are
-  met, with ``docs/agents/multi-gait/`` holding each gait's table and Fig. 5, the transition
-  table, the learning curve, the paper's Fig. 2 as a GIF (:data:`FIG2_SEQUENCE`) and the gait
-  diagram of that episode. Each gait whose bar it meets is also written as that gait's
-  single-gait agent (below).
+  met, with ``docs/agents/multi-gait/`` holding each gait's table, Fig. 5 and gait-and-force
+  figure, the transition table, the learning curve, the paper's Fig. 2 as a GIF
+  (:data:`FIG2_SEQUENCE`) and the gait diagram of that episode. Each gait whose bar it meets
+  is also written as that gait's single-gait agent (below).
 - ``--gait run`` (a gait of its family): that gait's bar, measured in the multi-gait env with
   the gait fixed, and the agent written as ``CassieRun-v0_1``, whose files say
   ``CassieRun-v0`` and the single-gait env's keyword arguments. Both envs give the policy the
@@ -406,6 +406,7 @@ def _ship_multi_gait(
     (docs / "transitions.json").write_text(transitions.to_json())
     for g, evaluation in evaluations.items():
         save_force_figure(evaluation.result, docs / f"fig5_{g}.png")
+        save_gait_force_figure(evaluation.result, docs / f"gait_and_force_{g}.png", g)
     _save_curve(checkpoint, curve_csv, docs)
     timeline = save_gif(agent, MULTI_ENV_ID, docs / "multi-gait.gif", FIG2_SEQUENCE, seed=seed)
     names = " -> ".join(segment.gait for segment in FIG2_SEQUENCE)

@@ -499,7 +499,7 @@ def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(
         assert th_equal(a, b)
     report = (docs / "walk" / "evaluation.txt").read_text()
     assert "bar NOT met" in report
-    for name in ("fig5.png", "walk.gif", "evaluation.json"):
+    for name in ("fig5.png", "gait_and_force.png", "walk.gif", "evaluation.json"):
         assert (docs / "walk" / name).stat().st_size > 100
     # Stock rl-zoo finds it in the trained-agents layout.
     out = subprocess.run(
@@ -565,7 +565,9 @@ def test_ship_multi_writes_every_gaits_evidence_and_only_the_bars_met(trained_mu
     assert "## gallop" in (evidence / "evaluation.txt").read_text()
     transitions = json.loads((evidence / "transitions.json").read_text())
     assert transitions["bar_met"] is False
-    names = [f"fig5_{g}.png" for g in MULTI_GAIT_NAMES] + ["multi-gait.gif", "gait_diagram.png"]
+    names = [f"fig5_{g}.png" for g in MULTI_GAIT_NAMES]
+    names += [f"gait_and_force_{g}.png" for g in MULTI_GAIT_NAMES]
+    names += ["multi-gait.gif", "gait_diagram.png"]
     for name in names:
         assert (evidence / name).stat().st_size > 1000, name
     # No single-gait agent for a gait whose bar was missed, forced or not.
