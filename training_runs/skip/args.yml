@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 4121451343
+    - 2371665678
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieSkip-v0_2/rl_model_15000000_steps.zip
+    - logs/ppo_lstm/CassieSkip-v0_3/rl_model_24750000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
