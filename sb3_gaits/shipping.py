@@ -14,8 +14,8 @@
    table with the bar's verdicts (``evaluation.txt``, ``evaluation.json``), the paper's Fig. 5
    for the agent (``fig5.png``), the gait's phase plot with the agent's measured force
    profile beside it (``gait_and_force.png``, as ``evaluate --gait-figure`` draws it), the
-   learning curve from a snapshot's ``learning_curve.csv``
-   (``learning_curve.png``) and a short headless-rendered GIF (``NAME.gif``).
+   learning curve from a snapshot's ``learning_curve.csv`` (``learning_curve.png``) and a
+   short headless-rendered GIF (``NAME.gif``).
 
 A multi-gait checkpoint (trained on ``CassieMultiGait-v0``) ships two ways:
 
