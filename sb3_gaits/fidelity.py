@@ -17,7 +17,9 @@ From per-step records of cycle time, measured foot contact and the commanded sch
 - **flight share**: the share of complete cycles with at least one step where neither foot
   is down;
 - **touchdowns per cycle** per foot: the mean number of touchdowns in a complete cycle, and
-  the share of complete cycles with exactly the commanded number (skip: two per foot);
+  the share of complete cycles with exactly the commanded number (skip: two per foot); each
+  foot's cycles are cut in the middle of its longest commanded swing
+  (:func:`touchdown_cycles`), so a touchdown a step early or late counts with its stance;
 - **contact in the swing's first / second half** per foot: the share of steps in contact over
   the first half of each whole commanded swing, and over its second half. They say where a
   swing's contact error lies: a foot that lifts late shows in the first half, one that lands
@@ -67,6 +69,34 @@ def complete_cycles(phi: NDArray) -> list[slice]:
     """Step ranges of the whole cycles in a record (between two wraps of phi)."""
     wraps = np.flatnonzero(np.diff(np.asarray(phi)) < 0) + 1
     return [slice(a, b) for a, b in zip(wraps[:-1], wraps[1:], strict=True)]
+
+
+def touchdown_cycles(phi: NDArray, expected_stance: NDArray) -> list[slice]:
+    """Step ranges of one foot's whole cycles for counting its touchdowns: cycles as long as
+    the clock's, but cut in the middle of the foot's longest commanded swing, where no
+    touchdown belongs (cut at phi = 0 instead, a stance commanded to start there and landing a
+    step early counts to the cycle before, which then holds one touchdown too many and the
+    next one too few). The cut is taken from the record's first whole cycle; a foot without
+    a swing there is cut at phi = 0."""
+    phi = np.asarray(phi, dtype=float)
+    whole = complete_cycles(phi)
+    if not whole:
+        return []
+    first = whole[0]
+    swing = ~np.asarray(expected_stance, dtype=bool)[first]
+    if not swing.any() or swing.all():
+        return whole
+    # Runs of swing steps around the cycle, starting the walk at a stance step so that a
+    # swing across the cycle's end counts as one run.
+    start = int(np.flatnonzero(~swing)[0])
+    order = np.roll(np.arange(swing.size), -start)
+    rolled = swing[order]
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], rolled.astype(np.int8), [0]])))
+    runs = edges.reshape(-1, 2)
+    longest = runs[np.argmax(runs[:, 1] - runs[:, 0])]
+    middle = order[(longest[0] + longest[1] - 1) // 2]
+    cut = phi[first][middle]
+    return complete_cycles((phi - cut) % 1.0)
 
 
 def swing_halves(contact: NDArray, expected_stance: NDArray) -> tuple[NDArray, NDArray]:
@@ -149,10 +179,14 @@ def gait_fidelity(
     force = np.asarray(record.foot_force, dtype=np.float64).reshape(-1, 2)
     cycles = complete_cycles(phi)
     flight = [bool(np.any(~contact[c].any(axis=1))) for c in cycles]
-    # A touchdown belongs to the cycle of the step whose contact it starts.
+    # A touchdown belongs to the cycle of the step whose contact it starts, in cycles cut
+    # where the foot's schedule has it in the air.
     touchdown = np.zeros_like(contact)
     touchdown[1:] = contact[1:] & ~contact[:-1]
-    counts = np.array([touchdown[c].sum(axis=0) for c in cycles]).reshape(-1, 2)
+    counts = [
+        np.array([touchdown[c, foot].sum() for c in touchdown_cycles(phi, expected[:, foot])])
+        for foot in range(2)
+    ]
     wanted = np.ones(2) if commanded_touchdowns is None else np.asarray(commanded_touchdowns)
     halves = [swing_halves(contact[:, foot], expected[:, foot]) for foot in range(2)]
     return {
@@ -174,10 +208,10 @@ def gait_fidelity(
             circular_distance(offset, commanded_offset) if np.isfinite(offset) else float("nan")
         ),
         "flight_share": float(np.mean(flight)) if flight else float("nan"),
-        "touchdowns_left": _mean_or_nan(counts[:, 0]),
-        "touchdowns_right": _mean_or_nan(counts[:, 1]),
-        "touchdown_match_left": _mean_or_nan(counts[:, 0] == wanted[0]),
-        "touchdown_match_right": _mean_or_nan(counts[:, 1] == wanted[1]),
+        "touchdowns_left": _mean_or_nan(counts[0]),
+        "touchdowns_right": _mean_or_nan(counts[1]),
+        "touchdown_match_left": _mean_or_nan(counts[0] == wanted[0]),
+        "touchdown_match_right": _mean_or_nan(counts[1] == wanted[1]),
         "swing_contact_first_half_left": _mean_or_nan(halves[0][0]),
         "swing_contact_first_half_right": _mean_or_nan(halves[1][0]),
         "swing_contact_second_half_left": _mean_or_nan(halves[0][1]),

@@ -130,6 +130,54 @@ def test_a_skip_on_schedule_touches_down_twice_a_cycle_and_a_walk_pattern_once()
     assert once["touchdown_match_left"] == once["touchdown_match_right"] == 0.0
 
 
+def test_a_stance_landing_a_step_early_now_and_then_still_touches_down_twice():
+    """The skip's left foot is commanded to land at phi = 0: landing a step early in every
+    other cycle puts that touchdown in the clock's cycle before, but not in the foot's own
+    cycles, which are cut in the middle of its long swing."""
+    from sb3_gaits.fidelity import complete_cycles, touchdown_cycles
+
+    skip, dt = make_gait("skip"), 0.025
+    early = dt / skip.period
+    clock = {"cycle": 0, "phi": 0.0}
+
+    def early_now_and_then(stance, phi):
+        clock["cycle"] += phi < clock["phi"]
+        clock["phi"] = phi
+        left = stance[0] or (clock["cycle"] % 2 == 0 and phi > 1 - early - 1e-9)
+        return np.array([left, stance[1]])
+
+    m = metrics_of_touchdowns(skip, early_now_and_then)
+    assert m["touchdowns_left"] == 2.0 and m["touchdown_match_left"] == 1.0
+    assert m["touchdown_match_right"] == 1.0
+    # Counted in the clock's cycles instead, every cycle would hold one or three.
+    phi = (np.arange(400) * dt / skip.period) % 1.0
+    clock.update(cycle=0, phi=0.0)
+    contact = np.array([early_now_and_then(skip.expected_stance(x), x)[0] for x in phi])
+    touchdown = np.r_[False, contact[1:] & ~contact[:-1]]
+    by_clock = np.array([touchdown[c].sum() for c in complete_cycles(phi)])
+    assert set(by_clock) == {1, 3} and by_clock.mean() == 2.0
+    # The left foot's cycles are cut at 0.4 (its long swing, 0.2 to 0.6), the right's at 0.9.
+    stance = np.array([skip.expected_stance(x) for x in phi])
+    for foot, cut in ((0, 0.4), (1, 0.9)):
+        starts = [phi[c.start] for c in touchdown_cycles(phi, stance[:, foot])]
+        assert np.allclose(starts, cut, atol=dt / skip.period)
+
+
+def test_a_tap_in_the_middle_of_the_long_swing_is_still_a_third_touchdown():
+    skip = make_gait("skip")
+    m = metrics_of_touchdowns(skip, lambda s, phi: np.array([s[0] or 0.38 < phi < 0.42, s[1]]))
+    assert m["touchdowns_left"] == 3.0 and m["touchdown_match_left"] == 0.0
+    assert m["touchdown_match_right"] == 1.0
+
+
+def test_touchdown_cycles_of_a_foot_without_swing_are_the_clocks():
+    from sb3_gaits.fidelity import complete_cycles, touchdown_cycles
+
+    phi = (np.arange(100) * 0.025 / 0.8) % 1.0
+    assert touchdown_cycles(phi, np.ones(100, bool)) == complete_cycles(phi)
+    assert touchdown_cycles(phi[:20], np.ones(20, bool)) == []
+
+
 def metrics_of_touchdowns(gait, contact_of, steps=400, dt=0.025):
     """Metrics of an episode whose contacts are ``contact_of(stance[, phi])``."""
     record = GaitRecord()
