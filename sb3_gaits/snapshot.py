@@ -67,11 +67,8 @@ def tensorboard_scalars(tb_dir: Path | None) -> dict[str, list[tuple[int, float]
     files = []
     for events in tb_dir.rglob("events.out.tfevents.*"):
         accumulator = EventAccumulator(str(events), size_guidance={"scalars": 0}).Reload()
-        logged = {
-            tag: accumulator.Scalars(tag)
-            for tag in accumulator.Tags()["scalars"]
-            if tag in TB_TAGS and accumulator.Scalars(tag)
-        }
+        tags = [tag for tag in accumulator.Tags()["scalars"] if tag in TB_TAGS]
+        logged = {tag: values for tag in tags if (values := accumulator.Scalars(tag))}
         if logged:
             started = min(e.wall_time for values in logged.values() for e in values)
             first_step = min(e.step for values in logged.values() for e in values)
