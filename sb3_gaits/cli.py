@@ -220,6 +220,7 @@ def _ship(args: argparse.Namespace) -> int:
             steps=args.steps,
             force=args.force,
             transition_episodes=args.transition_episodes,
+            held_out_seeds=args.held_out_seeds,
         )
     except ValueError as err:
         print(f"sb3-gaits ship: {err}", file=sys.stderr)
@@ -509,6 +510,16 @@ def build_parser() -> argparse.ArgumentParser:
     ship.add_argument("--episodes", type=int, default=5, help="evaluation episodes per speed")
     ship.add_argument("--steps", type=int, default=400, help="evaluation episode length")
     ship.add_argument("--force", action="store_true", help="ship even if the bar is not met")
+    ship.add_argument(
+        "--held-out-seeds",
+        type=int,
+        nargs="+",
+        default=[],
+        metavar="SEED",
+        help="also meet the bar on the episodes seeded from each SEED (SEED, SEED + 1, ...; "
+        "the bar's own are seeded from 0), e.g. 1000: a bar met on one set of seeds alone "
+        "may be luck",
+    )
     ship.add_argument(
         "--transition-episodes",
         type=int,

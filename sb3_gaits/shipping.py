@@ -1,7 +1,8 @@
 """``sb3-gaits ship CHECKPOINT --gait NAME``: a trained agent into the package, with its evidence.
 
 1. Evaluates the checkpoint against the gait's fidelity bar (:mod:`sb3_gaits.bar`,
-   dynamics randomization on); refuses to ship an agent that misses it unless forced.
+   dynamics randomization on), and again on held-out episodes if asked (``--held-out-seeds``);
+   refuses to ship an agent that misses it on any of them unless forced.
 2. Writes the agent in rl-zoo's trained-agents layout, so that ``sb3-gaits enjoy --gait NAME``
    and stock ``python -m rl_zoo3.enjoy --algo ppo_lstm --gym-packages sb3_gaits -f
    trained_agents`` run it::
@@ -99,25 +100,51 @@ class Shipped:
 
 @dataclass
 class BarEvaluation:
-    """One gait's evaluation and the verdicts of its bar."""
+    """One gait's evaluation and the verdicts of its bar, with those of any held-out episodes
+    (the same bar on episodes seeded apart from the bar's own)."""
 
     gait: str
     result: EvaluationResult
     verdicts: list[tuple[str, bool, str]]
+    seed: int = 0
+    held_out: list[BarEvaluation] = field(default_factory=list)
 
     @property
     def met(self) -> bool:
-        return all_passed(self.verdicts)
+        """The bar met on the bar's episodes and on every held-out set."""
+        return all_passed(self.verdicts) and all(h.met for h in self.held_out)
 
     def report(self) -> str:
-        return f"{self.result.table()}\n\n{verdict_table(self.verdicts)}\n"
+        text = f"{self.result.table()}\n\n{verdict_table(self.verdicts)}\n"
+        for h in self.held_out:
+            text += f"\nheld-out episodes, seeds from {h.seed}:\n\n{h.report()}"
+        return text
+
+    def to_dict(self) -> dict:
+        """The rows and verdict of each episode set, for ``evaluation.json``; ``bar_met``
+        is this set's own, ``held_out`` lists the others."""
+        data = {
+            "seed": self.seed,
+            "rows": json.loads(result_json(self.result)),
+            "bar_met": all_passed(self.verdicts),
+        }
+        if self.held_out:
+            data["held_out"] = [h.to_dict() for h in self.held_out]
+        return data
 
 
 def evaluate_bar(
-    checkpoint: Path, gait: str, env_id: str, episodes: int, steps: int, seed: int
+    checkpoint: Path,
+    gait: str,
+    env_id: str,
+    episodes: int,
+    steps: int,
+    seed: int,
+    held_out_seeds: Sequence[int] = (),
 ) -> BarEvaluation:
     """``checkpoint`` under ``gait``'s bar in ``env_id`` (the gait fixed to ``gait`` when the
-    env is the multi-gait one)."""
+    env is the multi-gait one), on the episodes seeded from ``seed`` and again on those
+    seeded from each of ``held_out_seeds``."""
     bar = get_bar(gait)
     result = evaluate_agent(
         checkpoint,
@@ -128,7 +155,26 @@ def evaluate_bar(
         steps=steps,
         seed=seed,
     )
-    return BarEvaluation(gait, result, bar.check(result.rows))
+    evaluation = BarEvaluation(gait, result, bar.check(result.rows), seed)
+    evaluation.held_out = [
+        evaluate_bar(checkpoint, gait, env_id, episodes, steps, s) for s in held_out_seeds
+    ]
+    return evaluation
+
+
+def check_held_out_seeds(seed: int, held_out_seeds: Sequence[int], episodes: int) -> None:
+    """``ValueError`` unless each held-out set's episodes (``s`` to ``s + episodes - 1``)
+    share no seed with the bar's (from ``seed``) or with another held-out set's."""
+    earlier = [("the bar's episodes", seed)]
+    for s in held_out_seeds:
+        for name, b in earlier:
+            if abs(s - b) < episodes:
+                raise ValueError(
+                    f"held-out seed {s} shares episodes with {name} (seeds {b} to "
+                    f"{b + episodes - 1} at {episodes} episodes per speed): choose held-out "
+                    f"seeds at least {episodes} apart from {seed} and from each other"
+                )
+        earlier.append((f"the held-out episodes from seed {s}", s))
 
 
 def export_agent(
@@ -247,6 +293,7 @@ def ship(
     force: bool = False,
     seed: int = 0,
     transition_episodes: int = 20,
+    held_out_seeds: Sequence[int] = (),
 ) -> Shipped:
     """Evaluate, then export ``checkpoint`` and its evidence (see the module docstring).
 
@@ -263,9 +310,16 @@ def ship(
         agent, single-gait agents are written only for the gaits whose bars it meets.
     :param seed: seed of the first evaluation episode (and of the transition episodes).
     :param transition_episodes: transition episodes of ``--gait multi`` (the bar: 20 of 20 s).
-    :raises ValueError: when a bar is not met and ``force`` is off; nothing is written then.
+    :param held_out_seeds: first seeds of more episode sets, ``episodes`` per speed each, on
+        which each gait's bar must be met as well (the transitions keep their own episodes):
+        a bar met on one set of seeds alone may be luck.
+        Their tables go into ``evaluation.txt`` and ``evaluation.json``; the figures come from
+        the bar's own episodes.
+    :raises ValueError: when a bar is not met and ``force`` is off, or when held-out episodes
+        share seeds with the bar's or each other's; nothing is written then.
     """
     checkpoint = Path(checkpoint)
+    check_held_out_seeds(seed, held_out_seeds, episodes)
     # Refuses a gait the checkpoint was not trained on, before anything runs (the multi-gait
     # branch evaluates each of its gaits in the multi-gait env itself).
     evaluated_in = _evaluation_env_id(checkpoint, gait)
@@ -280,8 +334,9 @@ def ship(
             force,
             seed,
             transition_episodes,
+            held_out_seeds,
         )
-    evaluation = evaluate_bar(checkpoint, gait, evaluated_in, episodes, steps, seed)
+    evaluation = evaluate_bar(checkpoint, gait, evaluated_in, episodes, steps, seed, held_out_seeds)
     if not evaluation.met and not force:
         raise ValueError(f"{checkpoint} does not meet the {gait} bar:\n{evaluation.report()}")
     agent = export_agent(checkpoint, gait_env_id(gait), Path(dest_root), evaluated_in)
@@ -349,12 +404,9 @@ def _write_evaluation(
     text = header + _report(evaluations)
     if len(evaluations) == 1:
         (evaluation,) = evaluations.values()
-        data = {"rows": json.loads(result_json(evaluation.result)), "bar_met": evaluation.met}
+        data = evaluation.to_dict()
     else:
-        data = {
-            g: {"rows": json.loads(result_json(e.result)), "bar_met": e.met}
-            for g, e in evaluations.items()
-        }
+        data = {g: e.to_dict() for g, e in evaluations.items()}
     (docs / "evaluation.txt").write_text(text)
     (docs / "evaluation.json").write_text(json.dumps(data, indent=2))
 
@@ -382,10 +434,11 @@ def _ship_multi_gait(
     force: bool,
     seed: int,
     transition_episodes: int,
+    held_out_seeds: Sequence[int],
 ) -> Shipped:
     """``ship --gait multi`` (see the module docstring)."""
     evaluations = {
-        g: evaluate_bar(checkpoint, g, MULTI_ENV_ID, episodes, steps, seed)
+        g: evaluate_bar(checkpoint, g, MULTI_ENV_ID, episodes, steps, seed, held_out_seeds)
         for g in MULTI_GAIT_NAMES
     }
     transitions = run_transitions(checkpoint, episodes=transition_episodes, seed=seed)

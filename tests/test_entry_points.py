@@ -527,6 +527,53 @@ def test_ship_refuses_an_agent_below_the_bar_and_forced_writes_the_layout(
     assert out.returncode == 0, out.stderr[-2000:]
 
 
+class _MetByTheFirstSetOnly:
+    """A bar that the first episode set it judges meets and no later one does."""
+
+    speeds = (0.5,)
+
+    def __init__(self):
+        self.judged = []
+
+    def check(self, rows):
+        self.judged.append(rows)
+        return [("vx 0.50: first set", len(self.judged) == 1, "-")]
+
+
+def test_ship_holds_the_agent_to_its_bar_on_held_out_episodes(
+    trained, tmp_path, capsys, monkeypatch
+):
+    import sb3_gaits.shipping
+
+    _, run = trained
+    checkpoint = str(run / "rl_model_256_steps.zip")
+    dest, docs = tmp_path / "agents", tmp_path / "docs"
+    common = ["--gait", "walk", "--dest", str(dest), "--docs", str(docs), "--steps", "30"]
+    # Held-out episodes that share seeds with the bar's, or with each other's, are refused
+    # before anything runs.
+    assert cli_main(["ship", checkpoint, *common, "--held-out-seeds", "1"]) == 2
+    assert "held-out seed 1 shares episodes with the bar's episodes" in capsys.readouterr().err
+    held_out = ["--held-out-seeds", "10", "14"]
+    assert cli_main(["ship", checkpoint, *common, "--episodes", "5", *held_out]) == 2
+    err = capsys.readouterr().err
+    assert "held-out seed 14 shares episodes with the held-out episodes from seed 10" in err
+    bar = _MetByTheFirstSetOnly()
+    monkeypatch.setattr(sb3_gaits.shipping, "get_bar", lambda gait: bar)
+    common += ["--episodes", "1", "--held-out-seeds", "1000"]
+    assert cli_main(["ship", checkpoint, *common]) == 2
+    assert "held-out episodes, seeds from 1000:" in capsys.readouterr().err
+    assert not dest.exists() and not docs.exists()  # met on the bar's episodes alone
+    first, second = bar.judged
+    assert first[0]["vx_error"] != second[0]["vx_error"]  # other episodes, not the same again
+    bar.judged.clear()
+    assert cli_main(["ship", checkpoint, *common, "--force"]) == 0
+    evaluation = json.loads((docs / "walk" / "evaluation.json").read_text())
+    assert (evaluation["seed"], evaluation["bar_met"]) == (0, True)
+    assert [(h["seed"], h["bar_met"]) for h in evaluation["held_out"]] == [(1000, False)]
+    assert evaluation["held_out"][0]["rows"][0]["vx_error"] == second[0]["vx_error"]
+    assert "held-out episodes, seeds from 1000:" in (docs / "walk" / "evaluation.txt").read_text()
+
+
 @pytest.fixture(scope="module")
 def trained_multi(tmp_path_factory):
     """A seconds-long multi-gait run whose files say it trained under the 7.0M stage's
