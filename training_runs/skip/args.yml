@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2371665678
+    - 3036171150
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieSkip-v0_3/rl_model_24750000_steps.zip
+    - logs/ppo_lstm/CassieSkip-v0_4/rl_model_45000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -73,6 +73,21 @@
           should hop across a flight. The hop''s agreement and duty moved within 1.25M
           samples each time its E[R_bipedal] weight rose (0.6 -> 1.0 at 37.0M, ->
           1.5 at 40.5M, docs/training/hop.md)'
+      - env_kwargs:
+          weights:
+            bipedal: 2.0
+            cmd: 1.5
+        from: 45000000
+        until: 47000000
+        why: 'R_cmd 1.0 -> 1.5 over 2M samples (E[R_bipedal] 2.0 kept): the skip runs
+          slow at 1.0 m/s. Every checkpoint from 42.5M to 45.0M meets the bar on its
+          five episodes per speed (seed 0; speed error at 1.0 m/s 0.131-0.147), none
+          on the next five (seed 1000: 0.151-0.173, 0.86-0.91 m/s), where every other
+          figure has margin (agreement 0.95-0.96, duty 0.40-0.42, offset 0.50-0.53);
+          the training speed error was 0.146-0.155 under stage 0''s weights (ratio
+          R_cmd / E[R_bipedal] 0.67) and 0.157-0.179 after stage 1 lowered it to 0.5.
+          The walk''s speed error fell when its R_cmd rose (docs/training/walk.md,
+          97.0M on); a ramp, so the contact terms are not outweighed at once'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
