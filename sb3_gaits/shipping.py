@@ -164,9 +164,12 @@ def evaluate_bar(
 
 def check_held_out_seeds(seed: int, held_out_seeds: Sequence[int], episodes: int) -> None:
     """``ValueError`` unless each held-out set's episodes (``s`` to ``s + episodes - 1``)
-    share no seed with the bar's (from ``seed``) or with another held-out set's."""
+    share no seed with the bar's (from ``seed``) or with another held-out set's, and no
+    seed is negative (the envs take seeds from 0 up)."""
     earlier = [("the bar's episodes", seed)]
     for s in held_out_seeds:
+        if s < 0:
+            raise ValueError(f"held-out seed {s} is negative: choose seeds from 0 up")
         for name, b in earlier:
             if abs(s - b) < episodes:
                 raise ValueError(

@@ -553,6 +553,8 @@ def test_ship_holds_the_agent_to_its_bar_on_held_out_episodes(
     # before anything runs.
     assert cli_main(["ship", checkpoint, *common, "--held-out-seeds", "1"]) == 2
     assert "held-out seed 1 shares episodes with the bar's episodes" in capsys.readouterr().err
+    assert cli_main(["ship", checkpoint, *common, "--held-out-seeds", "-7"]) == 2
+    assert "held-out seed -7 is negative" in capsys.readouterr().err
     held_out = ["--held-out-seeds", "10", "14"]
     assert cli_main(["ship", checkpoint, *common, "--episodes", "5", *held_out]) == 2
     err = capsys.readouterr().err
