@@ -39,17 +39,18 @@ def main() -> None:
     parser.add_argument("checkpoint", help="model .zip (its VecNormalize stats beside it)")
     parser.add_argument("--env", default="CassieWalk-v0", help="env id the agent was trained on")
     parser.add_argument("--vx", type=float, default=1.5, help="commanded forward speed, m/s")
-    parser.add_argument("--episodes", type=int, default=5, help="episodes (seeds 0, 1, ...)")
+    parser.add_argument("--episodes", type=int, default=5, help="episodes (seeds S, S + 1, ...)")
+    parser.add_argument("--seed", type=int, default=0, help="first episode's seed")
     parser.add_argument("--settle", type=float, default=2.0, help="seconds left out, second figure")
     args = parser.parse_args()
 
     result = evaluate_agent(
-        args.checkpoint, env_id=args.env, speeds=(args.vx,), episodes=args.episodes
+        args.checkpoint, env_id=args.env, speeds=(args.vx,), episodes=args.episodes, seed=args.seed
     )
     rate = policy_steps_per_second(args.checkpoint, args.env)
     skip = int(args.settle * rate)
     print(f"commanded vx {args.vx} m/s; mean vx of each second, then mean |vx err|")
-    for seed, record in enumerate(result.records[args.vx]):
+    for seed, record in enumerate(result.records[args.vx], start=args.seed):
         vx = np.array(record.velocity)[:, 0]
         seconds = " ".join(f"{vx[i : i + rate].mean():.2f}" for i in range(0, len(vx), rate))
         error = np.abs(vx - args.vx)

@@ -1,0 +1,105 @@
+"""Where in an episode does a policy miss its touchdowns per cycle: the start from rest, or later?
+
+Runs the bar's evaluation episodes (``sb3_gaits.evaluation.evaluate_agent``: deterministic,
+randomization on, each episode from rest) at each commanded vx and counts each foot's
+touchdowns in every cycle the way the bar does (``sb3_gaits.fidelity.touchdown_cycles``:
+cycles cut in the middle of the foot's longest commanded swing, a touchdown counted in the
+cycle of the step whose contact it starts). Per speed and foot it prints the share of cycles
+with the commanded count (the bar's figure) and the cycles off it by their number from the
+episode's start; with ``--list`` also each such cycle's contact runs (the step they start at
+within the cycle, their length in steps, their peak force in N) under its commanded stance
+and measured contact, one character a step. The bar keeps its figure; this only shows where
+the misses lie.
+
+Run: ``MENAGERIE_ROOT=../shared/menagerie python docs/training/scripts/touchdown_misses.py
+CHECKPOINT --env CassieSkip-v0 --seed 2000``
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+
+import numpy as np
+
+import sb3_gaits  # noqa: F401  (registers the envs)
+from sb3_gaits.evaluation import evaluate_agent
+from sb3_gaits.fidelity import GaitRecord, touchdown_cycles
+
+
+def contact_runs(contact: np.ndarray, force: np.ndarray) -> list[tuple[int, int, int]]:
+    """(first step, length, peak force in N) of each run of contact steps."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], contact.astype(np.int8), [0]])))
+    return [(int(a), int(b - a), round(float(force[a:b].max()))) for a, b in edges.reshape(-1, 2)]
+
+
+def strip(row: np.ndarray) -> str:
+    return "".join("#" if x else "." for x in row)
+
+
+def rises(row: np.ndarray) -> np.ndarray:
+    """Steps where a run of True starts (the first step never counts, as in the bar)."""
+    up = np.zeros_like(row)
+    up[1:] = row[1:] & ~row[:-1]
+    return up
+
+
+def counted_cycles(record: GaitRecord, foot: int):
+    """One foot's counted cycles: (number from the start, commanded and measured touchdowns,
+    steps)."""
+    phi = np.asarray(record.phi)
+    contact = np.asarray(record.contact, dtype=bool)[:, foot]
+    expected = np.asarray(record.expected_stance, dtype=bool)[:, foot]
+    touchdown, commanded = rises(contact), rises(expected)
+    for number, steps in enumerate(touchdown_cycles(phi, expected), start=1):
+        yield number, int(commanded[steps].sum()), int(touchdown[steps].sum()), steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", help="model .zip (its VecNormalize stats beside it)")
+    parser.add_argument("--env", default="CassieSkip-v0", help="env id the agent was trained on")
+    parser.add_argument("--speeds", type=float, nargs="+", default=[0.5, 1.0], help="vx, m/s")
+    parser.add_argument("--episodes", type=int, default=5, help="episodes per speed")
+    parser.add_argument("--seed", type=int, default=0, help="first episode's seed")
+    parser.add_argument("--list", action="store_true", help="also draw each cycle off the count")
+    args = parser.parse_args()
+
+    result = evaluate_agent(
+        args.checkpoint,
+        env_id=args.env,
+        speeds=args.speeds,
+        episodes=args.episodes,
+        seed=args.seed,
+    )
+    for vx in args.speeds:
+        for foot, name in enumerate(("left", "right")):
+            total, off, by_number = 0, 0, Counter()
+            for episode, record in enumerate(result.records[vx]):
+                force = np.asarray(record.foot_force)[:, foot]
+                contact = np.asarray(record.contact, dtype=bool)[:, foot]
+                expected = np.asarray(record.expected_stance, dtype=bool)[:, foot]
+                for number, want, count, steps in counted_cycles(record, foot):
+                    total += 1
+                    if count == want:
+                        continue
+                    off += 1
+                    by_number[number] += 1
+                    if args.list:
+                        runs = contact_runs(contact[steps], force[steps])
+                        print(
+                            f"vx {vx} {name} episode {episode} cycle {number} (step "
+                            f"{steps.start}): {count} touchdowns of {want}, runs {runs}"
+                        )
+                        print(f"    cmd {strip(expected[steps])}")
+                        print(f"    got {strip(contact[steps])}")
+            share = 1.0 - off / total if total else float("nan")
+            numbers = ", ".join(f"cycle {k}: {v}" for k, v in sorted(by_number.items()))
+            print(
+                f"vx {vx} {name}: the commanded touchdowns in {share:.0%} of {total} cycles; "
+                f"off the count: {numbers or 'none'}"
+            )
+
+
+if __name__ == "__main__":
+    main()
