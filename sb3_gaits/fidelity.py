@@ -99,6 +99,18 @@ def touchdown_cycles(phi: NDArray, expected_stance: NDArray) -> list[slice]:
     return complete_cycles((phi - cut) % 1.0)
 
 
+def cycle_touchdowns(
+    phi: NDArray, contact: NDArray, expected_stance: NDArray
+) -> list[tuple[slice, int]]:
+    """One foot's counted cycles (:func:`touchdown_cycles`), each with the touchdowns in it: a
+    touchdown belongs to the cycle of the step whose contact it starts (the record's first
+    step starts none). Given the commanded stance as ``contact``, the commanded count."""
+    contact = np.asarray(contact, dtype=bool)
+    touchdown = np.zeros_like(contact)
+    touchdown[1:] = contact[1:] & ~contact[:-1]
+    return [(c, int(touchdown[c].sum())) for c in touchdown_cycles(phi, expected_stance)]
+
+
 def swing_halves(contact: NDArray, expected_stance: NDArray) -> tuple[NDArray, NDArray]:
     """One foot's measured contact over the first and over the second half of each whole
     commanded swing (a run of swing steps with stance on both sides; the swings cut by the
@@ -179,12 +191,8 @@ def gait_fidelity(
     force = np.asarray(record.foot_force, dtype=np.float64).reshape(-1, 2)
     cycles = complete_cycles(phi)
     flight = [bool(np.any(~contact[c].any(axis=1))) for c in cycles]
-    # A touchdown belongs to the cycle of the step whose contact it starts, in cycles cut
-    # where the foot's schedule has it in the air.
-    touchdown = np.zeros_like(contact)
-    touchdown[1:] = contact[1:] & ~contact[:-1]
     counts = [
-        np.array([touchdown[c, foot].sum() for c in touchdown_cycles(phi, expected[:, foot])])
+        np.array([n for _, n in cycle_touchdowns(phi, contact[:, foot], expected[:, foot])])
         for foot in range(2)
     ]
     wanted = np.ones(2) if commanded_touchdowns is None else np.asarray(commanded_touchdowns)

@@ -170,6 +170,26 @@ def test_a_tap_in_the_middle_of_the_long_swing_is_still_a_third_touchdown():
     assert m["touchdown_match_right"] == 1.0
 
 
+def test_cycle_touchdowns_names_the_cycle_that_holds_a_tap():
+    """Per cycle, the count the bar's share is made of: a tap in the third cycle's flight only
+    gives that cycle three touchdowns, and the commanded stance counts two in every cycle."""
+    from sb3_gaits.fidelity import cycle_touchdowns
+
+    skip, dt = make_gait("skip"), 0.025
+    phi = (np.arange(400) * dt / skip.period) % 1.0
+    stance = np.array([skip.expected_stance(x) for x in phi])[:, 0]
+    cycles = [c for c, _ in cycle_touchdowns(phi, stance, stance)]
+    third = cycles[2]
+    tap = np.zeros(400, dtype=bool)
+    tap[third.start + 1] = True  # a step after the cut, in the middle of the long swing
+    counted = cycle_touchdowns(phi, stance | tap, stance)
+    assert [c for c, _ in counted] == cycles
+    assert [n for _, n in counted] == [2, 2, 3] + [2] * (len(cycles) - 3)
+    assert {n for _, n in cycle_touchdowns(phi, stance, stance)} == {2}
+    # The first step of a record starts no touchdown, whatever its contact.
+    assert cycle_touchdowns(phi, np.ones(400, dtype=bool), stance) == [(c, 0) for c in cycles]
+
+
 def test_touchdown_cycles_of_a_foot_without_swing_are_the_clocks():
     from sb3_gaits.fidelity import complete_cycles, touchdown_cycles
 

@@ -2,7 +2,7 @@
 
 Runs the bar's evaluation episodes (``sb3_gaits.evaluation.evaluate_agent``: deterministic,
 randomization on, each episode from rest) at each commanded vx and counts each foot's
-touchdowns in every cycle the way the bar does (``sb3_gaits.fidelity.touchdown_cycles``:
+touchdowns in every cycle the way the bar does (``sb3_gaits.fidelity.cycle_touchdowns``:
 cycles cut in the middle of the foot's longest commanded swing, a touchdown counted in the
 cycle of the step whose contact it starts). Per speed and foot it prints the share of cycles
 with the commanded count (the bar's figure) and the cycles off it by their number from the
@@ -24,7 +24,7 @@ import numpy as np
 
 import sb3_gaits  # noqa: F401  (registers the envs)
 from sb3_gaits.evaluation import evaluate_agent
-from sb3_gaits.fidelity import GaitRecord, touchdown_cycles
+from sb3_gaits.fidelity import GaitRecord, cycle_touchdowns
 
 
 def contact_runs(contact: np.ndarray, force: np.ndarray) -> list[tuple[int, int, int]]:
@@ -37,22 +37,18 @@ def strip(row: np.ndarray) -> str:
     return "".join("#" if x else "." for x in row)
 
 
-def rises(row: np.ndarray) -> np.ndarray:
-    """Steps where a run of True starts (the first step never counts, as in the bar)."""
-    up = np.zeros_like(row)
-    up[1:] = row[1:] & ~row[:-1]
-    return up
-
-
 def counted_cycles(record: GaitRecord, foot: int):
     """One foot's counted cycles: (number from the start, commanded and measured touchdowns,
     steps)."""
     phi = np.asarray(record.phi)
     contact = np.asarray(record.contact, dtype=bool)[:, foot]
     expected = np.asarray(record.expected_stance, dtype=bool)[:, foot]
-    touchdown, commanded = rises(contact), rises(expected)
-    for number, steps in enumerate(touchdown_cycles(phi, expected), start=1):
-        yield number, int(commanded[steps].sum()), int(touchdown[steps].sum()), steps
+    measured = cycle_touchdowns(phi, contact, expected)
+    commanded = cycle_touchdowns(phi, expected, expected)
+    for number, ((steps, count), (_, want)) in enumerate(
+        zip(measured, commanded, strict=True), start=1
+    ):
+        yield number, want, count, steps
 
 
 def main() -> None:
