@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 3036171150
+    - 2485097075
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieSkip-v0_4/rl_model_45000000_steps.zip
+    - logs/ppo_lstm/CassieSkip-v0_5/rl_model_57750000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

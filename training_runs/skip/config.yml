@@ -80,14 +80,15 @@
         from: 45000000
         until: 47000000
         why: 'R_cmd 1.0 -> 1.5 over 2M samples (E[R_bipedal] 2.0 kept): the skip runs
-          slow at 1.0 m/s. Every checkpoint from 42.5M to 45.0M meets the bar on its
-          five episodes per speed (seed 0; speed error at 1.0 m/s 0.131-0.147), none
-          on the next five (seed 1000: 0.151-0.173, 0.86-0.91 m/s), where every other
-          figure has margin (agreement 0.95-0.96, duty 0.40-0.42, offset 0.50-0.53);
-          the training speed error was 0.146-0.155 under stage 0''s weights (ratio
-          R_cmd / E[R_bipedal] 0.67) and 0.157-0.179 after stage 1 lowered it to 0.5.
-          The walk''s speed error fell when its R_cmd rose (docs/training/walk.md,
-          97.0M on); a ramp, so the contact terms are not outweighed at once'
+          slow at 1.0 m/s. Every checkpoint from 42.5M to 44.75M meets the bar on
+          its five episodes per speed (seed 0; speed error at 1.0 m/s 0.131-0.147),
+          and none of seven judged from 42.5M to 45.0M on five more (seeds from 1000:
+          0.151-0.173 at 1.0 m/s, 0.86-0.91 m/s), where the contact agreement (0.95-0.96),
+          duty (0.40-0.42) and offset (0.50-0.53) pass with room. The training speed
+          error was 0.146-0.155 under stage 0''s weights (R_cmd / E[R_bipedal] 0.67)
+          and 0.157-0.179 after stage 1 lowered the ratio to 0.5; the walk''s speed
+          error fell when its R_cmd rose (docs/training/walk.md, 97.0M on). A ramp,
+          so the contact terms are not outweighed at once'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
