@@ -1,0 +1,98 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - ppo_lstm
+  - - conf_file
+    - /work/main/sb3_gaits/zoo_configs/ppo_lstm.yml
+  - - device
+    - auto
+  - - env
+    - CassieSkip-v0
+  - - env_kwargs
+    - command_range:
+      - - 0.0
+        - 1.2
+      - - -0.3
+        - 0.3
+      foot_force_scale: 100.0
+      moving_start_prob: 0.0
+      physics_dt: 520Hz
+      speed_error_scale: 1.0
+      weights:
+        bipedal: 2.0
+        cmd: 1.5
+  - - eval_env_kwargs
+    - null
+  - - eval_episodes
+    - 5
+  - - eval_freq
+    - -1
+  - - gym_packages
+    - - sb3_gaits
+  - - hyperparams
+    - null
+  - - log_folder
+    - logs
+  - - log_interval
+    - -1
+  - - max_total_trials
+    - null
+  - - n_eval_envs
+    - 1
+  - - n_evaluations
+    - null
+  - - n_jobs
+    - 1
+  - - n_startup_trials
+    - 10
+  - - n_timesteps
+    - 30000000
+  - - n_trials
+    - 500
+  - - no_optim_plots
+    - false
+  - - num_threads
+    - -1
+  - - optimization_log_path
+    - null
+  - - optimize_hyperparameters
+    - false
+  - - progress
+    - false
+  - - pruner
+    - median
+  - - sampler
+    - tpe
+  - - save_freq
+    - 250000
+  - - save_replay_buffer
+    - false
+  - - seed
+    - 2485097075
+  - - storage
+    - null
+  - - study_name
+    - null
+  - - tensorboard_log
+    - logs/tb
+  - - track
+    - false
+  - - trained_agent
+    - logs/ppo_lstm/CassieSkip-v0_5/rl_model_57750000_steps.zip
+  - - trial_id
+    - null
+  - - truncate_last_trajectory
+    - true
+  - - uuid
+    - false
+  - - vec_env
+    - dummy
+  - - verbose
+    - 1
+  - - wandb_entity
+    - null
+  - - wandb_group
+    - null
+  - - wandb_project_name
+    - sb3
+  - - wandb_tags
+    - []
