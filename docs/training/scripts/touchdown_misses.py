@@ -5,10 +5,11 @@ randomization on, each episode from rest) at each commanded vx and counts each f
 touchdowns in every cycle the way the bar does (``sb3_gaits.fidelity.cycle_touchdowns``:
 cycles cut in the middle of the foot's longest commanded swing, a touchdown counted in the
 cycle of the step whose contact it starts). Per speed and foot it prints the share of cycles
-with the commanded count (the bar's figure) and the cycles off it by their number from the
-episode's start; with ``--list`` also each such cycle's contact runs (the step they start at
-within the cycle, their length in steps, their peak force in N) under its commanded stance
-and measured contact, one character a step. The bar keeps its figure; this only shows where
+with the commanded count (the bar's figure: each episode's share, averaged over the episodes)
+and the cycles off it, pooled over the episodes, by their number from the episode's start;
+with ``--list`` also each such cycle's contact runs (the step they start at within the cycle,
+their length in steps, their peak force in N) under its commanded stance and measured
+contact, one character a step. The bar keeps its figure; this only shows where
 the misses lie.
 
 Run: ``MENAGERIE_ROOT=../shared/menagerie python docs/training/scripts/touchdown_misses.py
@@ -68,7 +69,7 @@ def main() -> None:
         episodes=args.episodes,
         seed=args.seed,
     )
-    for vx in args.speeds:
+    for row, vx in zip(result.rows, args.speeds, strict=True):
         for foot, name in enumerate(("left", "right")):
             total, off, by_number = 0, 0, Counter()
             for episode, record in enumerate(result.records[vx]):
@@ -89,11 +90,11 @@ def main() -> None:
                         )
                         print(f"    cmd {strip(expected[steps])}")
                         print(f"    got {strip(contact[steps])}")
-            share = 1.0 - off / total if total else float("nan")
             numbers = ", ".join(f"cycle {k}: {v}" for k, v in sorted(by_number.items()))
             print(
-                f"vx {vx} {name}: the commanded touchdowns in {share:.0%} of {total} cycles; "
-                f"off the count: {numbers or 'none'}"
+                f"vx {vx} {name}: the commanded touchdowns in {row[f'touchdown_match_{name}']:.0%}"
+                f" of cycles (the bar's figure); {off} of {total} cycles off the count: "
+                f"{numbers or 'none'}"
             )
 
 
