@@ -1,15 +1,16 @@
 """Does a recipe reproduce: a run's learning curve against the shipped run's, at equal samples.
 
 Reads the shipped run's ``learning_curve.csv`` (``sb3-gaits snapshot``'s, per 50,000 samples)
-and builds the same curve for a replay straight from its rl-zoo run folder and TensorBoard
-folder (``sb3_gaits.snapshot.learning_curve``, so the replay needs no snapshot), then prints,
+and the replay's: its own ``learning_curve.csv`` (a snapshot's, chained over resumes), or one
+built straight from its rl-zoo run folder and ``--replay-tb`` TensorBoard folder
+(``sb3_gaits.snapshot.learning_curve``, for a replay not yet resumed), then prints,
 every ``--every`` samples, each run's mean episode length, contact agreement and mean
 |vx - command| over the window ending there, and draws the three curves of both runs, one
 panel each, to ``--out``.
 
 Run: ``python docs/training/scripts/compare_curves.py training_runs/walk/learning_curve.csv
-logs/ppo_lstm/CassieWalk-v0_1 logs/tb/CassieWalk-v0/MirrorRecurrentPPO_1 --until 20000000
---out docs/training/figures/walk_recipe_replay.png``
+logs/ppo_lstm/CassieWalk-v0_1 --replay-tb logs/tb/CassieWalk-v0/MirrorRecurrentPPO_1
+--until 20000000 --out docs/training/figures/walk_recipe_replay.png``
 """
 
 from __future__ import annotations
@@ -56,8 +57,8 @@ def window_mean(samples: np.ndarray, values: np.ndarray, end: int, width: int) -
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("shipped", type=Path, help="the shipped run's learning_curve.csv")
-    parser.add_argument("replay_run", type=Path, help="the replay's rl-zoo run folder")
-    parser.add_argument("replay_tb", type=Path, help="the replay's TensorBoard folder")
+    parser.add_argument("replay", type=Path, help="the replay's learning_curve.csv or run folder")
+    parser.add_argument("--replay-tb", type=Path, help="the replay run folder's TensorBoard")
     parser.add_argument("--until", type=int, default=20_000_000, help="samples compared")
     parser.add_argument("--every", type=int, default=2_500_000, help="table rows, samples")
     parser.add_argument("--window", type=int, default=500_000, help="samples averaged a row")
@@ -66,7 +67,11 @@ def main() -> None:
 
     runs = {
         "shipped": read_curve(args.shipped),
-        "replay": learning_curve(args.replay_run, args.replay_tb),
+        "replay": (
+            read_curve(args.replay)
+            if args.replay.suffix == ".csv"
+            else learning_curve(args.replay, args.replay_tb)
+        ),
     }
     # Compare only where the replay has got to.
     until = min(args.until, max((int(r["samples"]) for r in runs["replay"]), default=0))
