@@ -1054,8 +1054,8 @@ def test_transitions_command_measures_every_switch(trained, capsys, tmp_path):
         (["train", "--gait", "hop", "-i", "nope/rl_model_5_steps.zip"], "no such checkpoint"),
         (["train", "--gait", "walk", "--envs-per-actor", "two"], "takes a whole number"),
         (
-            ["enjoy", "--gait", "skip", "--no-render"],
-            "no trained ppo_lstm agent for CassieSkip-v0 in ",
+            ["enjoy", "--gait", "gallop", "--no-render"],
+            "no trained ppo_lstm agent for CassieGallop-v0 in ",
         ),
         (
             ["record-video", "--gait", "run", "-n", "10"],
@@ -1074,7 +1074,12 @@ def test_user_mistakes_are_one_line_and_exit_2(argv, message):
     assert done.returncode == 2, done.stderr[-2000:]
     assert message in done.stderr and "Traceback" not in done.stderr + done.stdout
     if "no trained" in message:
-        assert "CassieHop-v0, CassieWalk-v0" in done.stderr  # the agents that ship
+        from sb3_gaits.zoo import ALGO, TRAINED_AGENTS
+
+        shipped = sorted(
+            p.parent.name.rsplit("_", 1)[0] for p in TRAINED_AGENTS.glob(f"{ALGO}/*_1/*.zip")
+        )
+        assert ", ".join(shipped) in done.stderr  # the agents that ship, named
 
 
 @pytest.mark.parametrize("command", ["train", "enjoy", "record-video"])
