@@ -71,6 +71,12 @@ def complete_cycles(phi: NDArray) -> list[slice]:
     return [slice(a, b) for a, b in zip(wraps[:-1], wraps[1:], strict=True)]
 
 
+def true_runs(mask: NDArray) -> NDArray:
+    """(start, stop) of each run of True steps in ``mask``, one row a run, in order."""
+    padded = np.concatenate([[0], np.asarray(mask, dtype=np.int8), [0]])
+    return np.flatnonzero(np.diff(padded)).reshape(-1, 2)
+
+
 def touchdown_cycles(phi: NDArray, expected_stance: NDArray) -> list[slice]:
     """Step ranges of one foot's whole cycles for counting its touchdowns: cycles as long as
     the clock's, but cut in the middle of the foot's longest commanded swing, where no
@@ -91,8 +97,7 @@ def touchdown_cycles(phi: NDArray, expected_stance: NDArray) -> list[slice]:
     start = int(np.flatnonzero(~swing)[0])
     order = np.roll(np.arange(swing.size), -start)
     rolled = swing[order]
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], rolled.astype(np.int8), [0]])))
-    runs = edges.reshape(-1, 2)
+    runs = true_runs(rolled)
     longest = runs[np.argmax(runs[:, 1] - runs[:, 0])]
     middle = order[(longest[0] + longest[1] - 1) // 2]
     cut = phi[first][middle]

@@ -348,3 +348,11 @@ def test_contact_strips_draw_the_last_whole_cycles_step_by_step():
     assert contact_strips(synthetic_record(skip, contact_of, lambda s: s, steps=30)) == ""
     with pytest.raises(ValueError, match="cycles must be a whole number >= 1"):
         contact_strips(record, cycles=0)
+
+
+def test_true_runs_are_the_start_and_stop_of_each_run():
+    from sb3_gaits.fidelity import true_runs
+
+    mask = np.array([1, 1, 0, 0, 1, 0, 1, 1, 1], dtype=bool)
+    assert true_runs(mask).tolist() == [[0, 2], [4, 5], [6, 9]]
+    assert true_runs(np.zeros(4, dtype=bool)).shape == (0, 2)

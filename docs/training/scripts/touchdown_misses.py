@@ -25,31 +25,16 @@ import numpy as np
 
 import sb3_gaits  # noqa: F401  (registers the envs)
 from sb3_gaits.evaluation import evaluate_agent
-from sb3_gaits.fidelity import GaitRecord, cycle_touchdowns
+from sb3_gaits.fidelity import cycle_touchdowns, true_runs
 
 
 def contact_runs(contact: np.ndarray, force: np.ndarray) -> list[tuple[int, int, int]]:
     """(first step, length, peak force in N) of each run of contact steps."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], contact.astype(np.int8), [0]])))
-    return [(int(a), int(b - a), round(float(force[a:b].max()))) for a, b in edges.reshape(-1, 2)]
+    return [(int(a), int(b - a), round(float(force[a:b].max()))) for a, b in true_runs(contact)]
 
 
 def strip(row: np.ndarray) -> str:
     return "".join("#" if x else "." for x in row)
-
-
-def counted_cycles(record: GaitRecord, foot: int):
-    """One foot's counted cycles: (number from the start, commanded and measured touchdowns,
-    steps)."""
-    phi = np.asarray(record.phi)
-    contact = np.asarray(record.contact, dtype=bool)[:, foot]
-    expected = np.asarray(record.expected_stance, dtype=bool)[:, foot]
-    measured = cycle_touchdowns(phi, contact, expected)
-    commanded = cycle_touchdowns(phi, expected, expected)
-    for number, ((steps, count), (_, want)) in enumerate(
-        zip(measured, commanded, strict=True), start=1
-    ):
-        yield number, want, count, steps
 
 
 def main() -> None:
@@ -73,10 +58,16 @@ def main() -> None:
         for foot, name in enumerate(("left", "right")):
             total, off, by_number = 0, 0, Counter()
             for episode, record in enumerate(result.records[vx]):
+                phi = np.asarray(record.phi)
                 force = np.asarray(record.foot_force)[:, foot]
                 contact = np.asarray(record.contact, dtype=bool)[:, foot]
                 expected = np.asarray(record.expected_stance, dtype=bool)[:, foot]
-                for number, want, count, steps in counted_cycles(record, foot):
+                # The commanded count is the commanded stance's own, cycle by cycle.
+                measured = cycle_touchdowns(phi, contact, expected)
+                commanded = cycle_touchdowns(phi, expected, expected)
+                for number, ((steps, count), (_, want)) in enumerate(
+                    zip(measured, commanded, strict=True), start=1
+                ):
                     total += 1
                     if count == want:
                         continue
