@@ -10,8 +10,12 @@ acts on its own normalization statistics, so a single-gait agent whose gait has 
 A policy that earns less than another agent's gait under its own reward sits in a local optimum
 the reward does not hold it in; one that earns more is held there by the reward.
 
+``--env-kwargs`` replaces some of those keywords, to ask how a changed reward would score the
+same gaits (e.g. ``family_weights:"{'hop': {'cmd': 1.0, 'bipedal': 1.5}}"``, a stage not yet
+trained).
+
 Run: ``MENAGERIE_ROOT=../shared/menagerie python docs/training/scripts/reward_of_gait.py
-MULTI_CHECKPOINT AGENT [AGENT ...] --gait hop --vx 0``
+MULTI_CHECKPOINT AGENT [AGENT ...] --gait hop --vx 0 [--env-kwargs KEY:VALUE ...]``
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from rl_zoo3.utils import StoreDict
 
 import sb3_gaits  # noqa: F401  (registers the envs)
 from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
@@ -68,18 +73,30 @@ def main() -> None:
     parser.add_argument("--vx", type=float, default=0.0, help="commanded vx, m/s (default: 0)")
     parser.add_argument("--episodes", type=int, default=5)
     parser.add_argument("--steps", type=int, default=400, help="policy steps per episode")
+    parser.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        action=StoreDict,
+        default={},
+        help="env keywords replacing the checkpoint's own (KEY:VALUE, as for train)",
+    )
     args = parser.parse_args()
 
     scored_by = replay_env_kwargs(resolve_agent(args.multi_checkpoint, ENV_ID)[0], ENV_ID)
     env_kwargs = dict(
-        scored_by, gait=args.gait, command=(args.vx, 0.0), dynamics_randomization=True
+        scored_by,
+        **args.env_kwargs,
+        gait=args.gait,
+        command=(args.vx, 0.0),
+        dynamics_randomization=True,
     )
     results = {
         agent: mean_reward_components(agent, env_kwargs, args.episodes, args.steps)
         for agent in args.agents
     }
     names = sorted({name for means, _ in results.values() for name in means})
-    print(f"{args.gait} at vx {args.vx} m/s, scored by {args.multi_checkpoint}'s reward")
+    changed = f", with {args.env_kwargs}" if args.env_kwargs else ""
+    print(f"{args.gait} at vx {args.vx} m/s, scored by {args.multi_checkpoint}'s reward{changed}")
     for agent, (means, falls) in results.items():
         print(f"\n{agent} ({falls} of {args.episodes} episodes fell)")
         for name in names:
