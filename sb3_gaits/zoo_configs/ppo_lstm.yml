@@ -270,13 +270,13 @@ CassieMultiGait-v0:
       why: >-
         the hop family's gait terms doubled, E[R_bipedal] 1.5 -> 3.0 for the hop alone
         (family_weights; stage 15's multi_gait_kwargs repeated): the hop under a zero command
-        has not moved since 77M (bar agreement 0.80-0.85 and duty 0.66-0.74 against 0.5 from
-        80.0M to 100.0M; the hop's training agreement 0.752-0.773 in every 1M bin from 77M to
+        has not moved since 77M (bar agreement 0.76-0.85 and duty 0.65-0.74 against 0.5 from
+        80.0M to 100.0M; the hop's training agreement 0.751-0.773 in every 1M bin from 77M to
         100M), though this reward prefers the single-gait hop's gait to it. Scored by it at
         100.0M (docs/training/scripts/reward_of_gait.py, 5 episodes of 10 s from rest,
         randomization on), the shipped hop agent earns 0.785 a step in place and 0.777 at 0.5
         m/s, this policy 0.742 and 0.694; in place most of the gap is the swing feet's force
-        (0.062 against 0.125), at 0.5 m/s the speed (R_cmd 0.049 against 0.124). With the
+        (0.062 against 0.125), at 0.5 m/s the forward speed's term (0.049 against 0.124). With the
         hop's E[R_bipedal] at 3.0 the gaps widen to 0.098 in place and 0.087 at 0.5 m/s. The
         single-gait hop's own weights (R_cmd 1.0) would widen the gap in place only to 0.051 and
         narrow it at 0.5 m/s to 0.030, where the hop's speed error (0.168) fails the bar

@@ -11,8 +11,9 @@ A policy that earns less than another agent's gait under its own reward sits in 
 the reward does not hold it in; one that earns more is held there by the reward.
 
 ``--env-kwargs`` replaces some of those keywords, to ask how a changed reward would score the
-same gaits (e.g. ``family_weights:"{'hop': {'cmd': 1.0, 'bipedal': 1.5}}"``, a stage not yet
-trained).
+same gaits, e.g. ``weights:"{'cmd': 1.0, 'bipedal': 1.5}"``, a stage not yet trained. Each
+keyword is replaced whole: to change the multi-gait layer's ``family_weights``, pass the
+checkpoint's whole ``multi_gait_kwargs`` with it added.
 
 Run: ``MENAGERIE_ROOT=../shared/menagerie python docs/training/scripts/reward_of_gait.py
 MULTI_CHECKPOINT AGENT [AGENT ...] --gait hop --vx 0 [--env-kwargs KEY:VALUE ...]``
@@ -83,13 +84,13 @@ def main() -> None:
     args = parser.parse_args()
 
     scored_by = replay_env_kwargs(resolve_agent(args.multi_checkpoint, ENV_ID)[0], ENV_ID)
-    env_kwargs = dict(
-        scored_by,
+    env_kwargs = {
+        **scored_by,
         **args.env_kwargs,
-        gait=args.gait,
-        command=(args.vx, 0.0),
-        dynamics_randomization=True,
-    )
+        "gait": args.gait,
+        "command": (args.vx, 0.0),
+        "dynamics_randomization": True,
+    }
     results = {
         agent: mean_reward_components(agent, env_kwargs, args.episodes, args.steps)
         for agent in args.agents
