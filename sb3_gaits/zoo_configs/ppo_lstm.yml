@@ -292,9 +292,9 @@ CassieMultiGait-v0:
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
-# that history made late kept as stages. Being replayed from scratch (docs/training/walk.md,
-# "Replaying the recommended recipe"); the shipped agent's own lineage, which took 108.0M
-# samples, is walk_history.yml.
+# that history made late kept as stages. Replayed from scratch to 2e7 samples, it was slower
+# than the shipped lineage over that span (docs/training/walk.md, "Replaying the recommended
+# recipe"); the shipped agent's own lineage, which took 108.0M samples, is walk_history.yml.
 CassieWalk-v0:
   <<: *paper
   schedule:

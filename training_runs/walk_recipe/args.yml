@@ -34,7 +34,7 @@
   - - n_startup_trials
     - 10
   - - n_timesteps
-    - 18000000
+    - 7000000
   - - n_trials
     - 500
   - - no_optim_plots
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieWalk-v0_1/rl_model_2000000_steps.zip
+    - logs/ppo_lstm/CassieWalk-v0_2/rl_model_13000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
