@@ -342,7 +342,10 @@ class ScheduleCallback(BaseCallback):
         self.logger.record("schedule/stage", stage)
         for key, value in _leaves("", {**hyperparams, **scheduled}):
             if _number(value):
-                self.logger.record(f"schedule/{key}", float(value))
+                # Not in the console's table: it cuts keys to 36 characters, so nested keys
+                # such as multi_gait_kwargs.family_weights.hop.cmd and .bipedal would collide
+                # there (SB3 raises). The stage's values are printed with its why instead.
+                self.logger.record(f"schedule/{key}", float(value), exclude=("stdout", "log"))
         if began:
             # What a scalar cannot show (a list of names, a string), as text, where a stage begins.
             for key, value in _leaves("", scheduled):

@@ -1,13 +1,15 @@
 """Training schedules: parsing, values at a sample count, and stages applied in every env."""
 
+import io
 import os
+from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.logger import KVWriter, Logger
+from stable_baselines3.common.logger import HumanOutputFormat, KVWriter, Logger
 from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
 
 import sb3_gaits  # noqa: F401
@@ -140,6 +142,25 @@ class RecordAtRolloutStart(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+def test_nested_scheduled_values_reach_tensorboard_without_breaking_the_console():
+    # The multi-gait run's stage 16: two keys alike in their first 36 characters, which SB3's
+    # console table cuts them to (it raises on the collision).
+    weights = {"family_weights": {"hop": {"cmd": 3.0, "bipedal": 3.0}}}
+    schedule = Schedule.from_config([{"from": 0, "env_kwargs": {"multi_gait_kwargs": weights}}])
+    callback = ScheduleCallback(
+        schedule, {}, built_with={"multi_gait_kwargs": weights}, verbose=0
+    )  # built with the stage's kwargs: nothing to rebuild, so no env is needed
+    console, rows = io.StringIO(), Rows()
+    callback.model = SimpleNamespace(
+        num_timesteps=0, logger=Logger(None, [HumanOutputFormat(console), rows])
+    )
+    callback._apply()
+    callback.logger.dump()
+    assert rows.rows[0]["schedule/multi_gait_kwargs.family_weights.hop.cmd"] == 3.0
+    assert rows.rows[0]["schedule/multi_gait_kwargs.family_weights.hop.bipedal"] == 3.0
+    assert "stage" in console.getvalue() and "family_weig" not in console.getvalue()
 
 
 @needs_model
