@@ -118,9 +118,11 @@ class Rows(KVWriter):
 
     def __init__(self):
         self.rows = []
+        self.excluded = []  # per row, the formats each key is kept from
 
     def write(self, key_values, key_excluded, step=0):
         self.rows.append(dict(key_values))
+        self.excluded.append({k: tuple(v or ()) for k, v in key_excluded.items()})
 
 
 class RecordAtRolloutStart(BaseCallback):
@@ -158,8 +160,10 @@ def test_nested_scheduled_values_reach_tensorboard_without_breaking_the_console(
     )
     callback._apply()
     callback.logger.dump()
-    assert rows.rows[0]["schedule/multi_gait_kwargs.family_weights.hop.cmd"] == 3.0
-    assert rows.rows[0]["schedule/multi_gait_kwargs.family_weights.hop.bipedal"] == 3.0
+    for leaf in ("cmd", "bipedal"):
+        key = f"schedule/multi_gait_kwargs.family_weights.hop.{leaf}"
+        assert rows.rows[0][key] == 3.0
+        assert "tensorboard" not in rows.excluded[0][key]
     assert "stage" in console.getvalue() and "family_weig" not in console.getvalue()
 
 
