@@ -344,7 +344,7 @@ class ScheduleCallback(BaseCallback):
             if _number(value):
                 # Not in the console's table: it cuts keys to 36 characters, so nested keys
                 # such as multi_gait_kwargs.family_weights.hop.cmd and .bipedal would collide
-                # there (SB3 raises). The stage's values are printed with its why instead.
+                # there (SB3 raises). The console shows the stage, and where it begins its why.
                 self.logger.record(f"schedule/{key}", float(value), exclude=("stdout", "log"))
         if began:
             # What a scalar cannot show (a list of names, a string), as text, where a stage begins.
