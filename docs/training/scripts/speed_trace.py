@@ -1,4 +1,4 @@
-"""Where does a walk policy's speed error come from: the speed-up from rest, or the steady gait?
+"""Where does a policy's speed error come from: the speed-up from rest, or the steady gait?
 
 Runs the bar's evaluation episodes (``sb3_gaits.evaluation.evaluate_agent``: deterministic,
 randomization on, each episode from rest) at one commanded vx and prints, per episode, the
@@ -38,6 +38,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoint", help="model .zip (its VecNormalize stats beside it)")
     parser.add_argument("--env", default="CassieWalk-v0", help="env id the agent was trained on")
+    parser.add_argument(
+        "--gait",
+        default=None,
+        help="commanded gait (a multi-gait agent's, e.g. run); default: its own",
+    )
     parser.add_argument("--vx", type=float, default=1.5, help="commanded forward speed, m/s")
     parser.add_argument("--episodes", type=int, default=5, help="episodes (seeds S, S + 1, ...)")
     parser.add_argument("--seed", type=int, default=0, help="first episode's seed")
@@ -45,11 +50,19 @@ def main() -> None:
     args = parser.parse_args()
 
     result = evaluate_agent(
-        args.checkpoint, env_id=args.env, speeds=(args.vx,), episodes=args.episodes, seed=args.seed
+        args.checkpoint,
+        env_id=args.env,
+        gait=args.gait,
+        speeds=(args.vx,),
+        episodes=args.episodes,
+        seed=args.seed,
     )
     rate = policy_steps_per_second(args.checkpoint, args.env)
     skip = int(args.settle * rate)
-    print(f"commanded vx {args.vx} m/s; mean vx of each second, then mean |vx err|")
+    print(
+        f"{args.gait or 'its gait'} at commanded vx {args.vx} m/s; "
+        "mean vx of each second, then mean |vx err|"
+    )
     for seed, record in enumerate(result.records[args.vx], start=args.seed):
         vx = np.array(record.velocity)[:, 0]
         seconds = " ".join(f"{vx[i : i + rate].mean():.2f}" for i in range(0, len(vx), rate))
