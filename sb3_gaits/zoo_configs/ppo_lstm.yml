@@ -289,6 +289,33 @@ CassieMultiGait-v0:
           period_range: [0.5, 0.7]
           zero_command_probs: {hop: 0.5}
           family_weights: {hop: {cmd: 3.0, bipedal: 3.0}}
+    - from: 105_000_000
+      why: >-
+        R_cmd 3.0 -> 4.5 for the walk and the run alone (family_weights; stage 16's
+        multi_gait_kwargs repeated), the next step of the line that took the walk agent to its
+        bar (R_cmd 2.0 -> 3.0 with the speed error scale 1.0 -> 1.25) and that moved these speeds
+        in stage 11: the two speed errors that fail their bars stand still, the walk's at 1.5 m/s
+        0.166-0.174 at every bar evaluation from 89.0M to 105.0M (bar 0.15), the run's at 2.0
+        m/s 0.241-0.259 from 76.0M (bar 0.2). Per second from rest at
+        103.0M (docs/training/scripts/speed_trace.py, 5 episodes): the walk at 1.5 m/s loses
+        0.091-0.103 in its first 2 s, as the shipped walk agent does (0.090-0.107), but then sits
+        0.006-0.112 off the command on average (the walk agent 0.014-0.058) and swings 0.070-0.078
+        about its own mean within a stride (0.048-0.057); the run at 2.0 m/s loses 0.132-0.170
+        in its first 2 s and then sits 0.034-0.179 off the command, slower on the slippery draws
+        (at 95.25M, 20 episodes: settled speed 1.77-2.08 m/s, correlated 0.63 with the friction,
+        the stance feet's speed cost twice as large below a friction of 0.6)
+      env_kwargs:
+        multi_gait_kwargs:
+          offset_probs: [0.4, 0.3, 0.3]
+          forward_speeds: {hop: [-0.5, 1.0]}
+          swing_ranges: {run: [0.55, 0.75], gallop: [0.4, 0.6]}
+          gallop_offset_range: [0.15, 0.35]
+          period_range: [0.5, 0.7]
+          zero_command_probs: {hop: 0.5}
+          family_weights:
+            hop: {cmd: 3.0, bipedal: 3.0}
+            walk: {cmd: 4.5}
+            run: {cmd: 4.5}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
