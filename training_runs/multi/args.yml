@@ -34,7 +34,7 @@
   - - n_startup_trials
     - 10
   - - n_timesteps
-    - 100000000
+    - 20000000
   - - n_trials
     - 500
   - - no_optim_plots
@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 96079814
+    - 620974431
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieMultiGait-v0_3/rl_model_86500000_steps.zip
+    - logs/ppo_lstm/CassieMultiGait-v0_1/rl_model_105000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

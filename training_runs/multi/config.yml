@@ -354,6 +354,99 @@
           was down in 37% / 40% of its commanded-swing steps, lightly (median 82 /
           61 N against 366 / 370 N in stance), where the run''s and the gallop''s
           right foot''s swing contacts bear their weight (median 193-411 N)'
+      - env_kwargs:
+          multi_gait_kwargs:
+            family_weights:
+              hop:
+                bipedal: 3.0
+                cmd: 3.0
+            forward_speeds:
+              hop:
+              - -0.5
+              - 1.0
+            gallop_offset_range:
+            - 0.15
+            - 0.35
+            offset_probs:
+            - 0.4
+            - 0.3
+            - 0.3
+            period_range:
+            - 0.5
+            - 0.7
+            swing_ranges:
+              gallop:
+              - 0.4
+              - 0.6
+              run:
+              - 0.55
+              - 0.75
+            zero_command_probs:
+              hop: 0.5
+        from: 100000000
+        why: 'the hop family''s gait terms doubled, E[R_bipedal] 1.5 -> 3.0 for the
+          hop alone (family_weights; stage 15''s multi_gait_kwargs repeated): the
+          hop under a zero command has not moved since 77M (bar agreement 0.76-0.85
+          and duty 0.65-0.74 against 0.5 from 80.0M to 100.0M; the hop''s training
+          agreement 0.751-0.773 in every 1M bin from 77M to 100M), though this reward
+          prefers the single-gait hop''s gait to it. Scored by it at 100.0M (docs/training/scripts/reward_of_gait.py,
+          5 episodes of 10 s from rest, randomization on), the shipped hop agent earns
+          0.785 a step in place and 0.777 at 0.5 m/s, this policy 0.742 and 0.694;
+          in place most of the gap is the swing feet''s force (0.062 against 0.125),
+          at 0.5 m/s the forward speed''s term (0.049 against 0.124). With the hop''s
+          E[R_bipedal] at 3.0 the gaps widen to 0.098 in place and 0.087 at 0.5 m/s.
+          The single-gait hop''s own weights (R_cmd 1.0) would widen the gap in place
+          only to 0.051 and narrow it at 0.5 m/s to 0.030, where the hop''s speed
+          error (0.168) fails the bar'
+      - env_kwargs:
+          multi_gait_kwargs:
+            family_weights:
+              hop:
+                bipedal: 3.0
+                cmd: 3.0
+              run:
+                cmd: 4.5
+              walk:
+                cmd: 4.5
+            forward_speeds:
+              hop:
+              - -0.5
+              - 1.0
+            gallop_offset_range:
+            - 0.15
+            - 0.35
+            offset_probs:
+            - 0.4
+            - 0.3
+            - 0.3
+            period_range:
+            - 0.5
+            - 0.7
+            swing_ranges:
+              gallop:
+              - 0.4
+              - 0.6
+              run:
+              - 0.55
+              - 0.75
+            zero_command_probs:
+              hop: 0.5
+        from: 105000000
+        why: 'R_cmd 3.0 -> 4.5 for the walk and the run alone (family_weights; stage
+          16''s multi_gait_kwargs repeated), the next step of the line that took the
+          walk agent to its bar (R_cmd 2.0 -> 3.0 with the speed error scale 1.0 ->
+          1.25) and that moved these speeds in stage 11: the two speed errors that
+          fail their bars stand still, the walk''s at 1.5 m/s 0.166-0.174 at every
+          bar evaluation from 89.0M to 105.0M (bar 0.15), the run''s at 2.0 m/s 0.241-0.259
+          from 76.0M (bar 0.2). Per second from rest at 103.0M (docs/training/scripts/speed_trace.py,
+          5 episodes): the walk at 1.5 m/s loses 0.091-0.103 in its first 2 s, as
+          the shipped walk agent does (0.090-0.107), but then sits 0.006-0.112 off
+          the command on average (the walk agent 0.014-0.058) and swings 0.070-0.078
+          about its own mean within a stride (0.048-0.057); the run at 2.0 m/s loses
+          0.132-0.170 in its first 2 s and then sits 0.034-0.179 off the command,
+          slower on the slippery draws (at 95.25M, 20 episodes: settled speed 1.77-2.08
+          m/s, correlated 0.63 with the friction, the stance feet''s speed cost twice
+          as large below a friction of 0.6)'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
