@@ -296,8 +296,8 @@ CassieMultiGait-v0:
         bar (R_cmd 2.0 -> 3.0 with the speed error scale 1.0 -> 1.25) and that moved these speeds
         in stage 11: the two speed errors that fail their bars stand still, the walk's at 1.5 m/s
         0.166-0.174 at every bar evaluation from 89.0M to 105.0M (bar 0.15), the run's at 2.0
-        m/s 0.241-0.259 from 76.0M (bar 0.2). Per second from rest at
-        103.0M (docs/training/scripts/speed_trace.py, 5 episodes): the walk at 1.5 m/s loses
+        m/s 0.241-0.259 from 76.0M (bar 0.2). Per second from rest at 103.0M
+        (docs/training/scripts/speed_trace.py, 5 episodes): the walk at 1.5 m/s loses
         0.091-0.103 in its first 2 s, as the shipped walk agent does (0.090-0.107), but then sits
         0.006-0.112 off the command on average (the walk agent 0.014-0.058) and swings 0.070-0.078
         about its own mean within a stride (0.048-0.057); the run at 2.0 m/s loses 0.132-0.170
