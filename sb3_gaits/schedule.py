@@ -20,6 +20,12 @@ to its own, at ``until``, each of which the config or an earlier stage must set;
 switch at ``from``), ``why`` (a sentence, for readers),
 ``env_kwargs`` and ``hyperparams`` (:data:`HYPERPARAMETERS`).
 
+A nested mapping merges key by key into the one in force: after ``weights: {cmd: 1.0,
+bipedal: 1.5}``, a stage with ``weights: {cmd: 3.0}`` keeps ``bipedal: 1.5``, and one with
+``multi_gait_kwargs: {family_weights: {walk: {cmd: 4.5}}}`` keeps every other multi-gait
+keyword and family. A list or any other value replaces the one before whole. A key once set
+keeps its value until a stage sets it again (to return to a default, set the default).
+
 A stage applies at the first rollout that starts at or after ``from`` samples (that rollout
 and its update run with it). Changed env kwargs rebuild every env in place, under its
 ``Monitor``, with the new keywords, in the training process, the env workers or the Ray
@@ -225,13 +231,17 @@ def _unset_ramps(current: dict, target: dict, prefix: str = "") -> list[str]:
 
 
 def _ramped(current: dict, target: dict, share: float) -> dict:
+    """``current`` with ``target``'s values, ``share`` of the way along the ramps: a nested
+    mapping merges key by key at every share (inside a ramp and after it alike), so a stage
+    names only the keys it changes; a number that ramps moves from its old value; anything
+    else (a list, a string, a whole number) replaces the old value."""
     out = dict(current)
     for key, value in target.items():
         old = current.get(key)
-        if share < 1.0 and _ramps(value) and _number(old):
-            out[key] = old + share * (value - old)
-        elif share < 1.0 and isinstance(value, dict) and isinstance(old, dict):
+        if isinstance(value, dict) and isinstance(old, dict):
             out[key] = _ramped(old, value, share)
+        elif share < 1.0 and _ramps(value) and _number(old):
+            out[key] = old + share * (value - old)
         else:
             out[key] = value
     return out

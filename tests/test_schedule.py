@@ -67,6 +67,65 @@ def test_values_at_a_sample_count_accumulate_and_ramp():
     assert schedule.final_env_kwargs(base_env) == {"foot_force_scale": 50.0, "period": 0.8}
 
 
+def test_nested_mappings_merge_key_by_key_in_a_ramp_and_after_it():
+    schedule = Schedule.from_config(
+        [
+            {
+                "from": 0,
+                "env_kwargs": {
+                    "weights": {"cmd": 1.0, "bipedal": 1.5},
+                    "multi_gait_kwargs": {
+                        "offset_probs": [0.4, 0.3, 0.3],
+                        "family_weights": {"hop": {"cmd": 3.0}},
+                    },
+                },
+            },
+            {"from": 100, "until": 200, "env_kwargs": {"weights": {"cmd": 3.0}}},
+            {
+                "from": 300,
+                "env_kwargs": {
+                    "multi_gait_kwargs": {
+                        "offset_probs": [0.5, 0.5],
+                        "family_weights": {"walk": {"cmd": 4.5}},
+                    }
+                },
+            },
+        ]
+    )
+    assert schedule.values_at(150, {}, {})[0]["weights"] == {"cmd": 2.0, "bipedal": 1.5}
+    # bipedal stays once the ramp is over, as it did inside it
+    assert schedule.values_at(200, {}, {})[0]["weights"] == {"cmd": 3.0, "bipedal": 1.5}
+    multi = schedule.values_at(300, {}, {})[0]["multi_gait_kwargs"]
+    assert multi == {  # a list replaces the one before; the hop's weights stay beside the walk's
+        "offset_probs": [0.5, 0.5],
+        "family_weights": {"hop": {"cmd": 3.0}, "walk": {"cmd": 4.5}},
+    }
+    assert schedule.stages[0].env_kwargs["multi_gait_kwargs"]["family_weights"] == {
+        "hop": {"cmd": 3.0}
+    }  # merging leaves the stages as written
+
+
+def test_the_multi_gait_recipe_resolves_to_the_settings_of_the_committed_run():
+    """The zoo config's recipe names only each stage's change; the committed run's
+    ``config.yml`` wrote its stages whole. Up to the run's snapshot they must agree."""
+    from sb3_gaits.run_folder import read_zoo_yaml
+    from sb3_gaits.zoo import CONF_FILE, REPO_ROOT
+
+    recipe = read_zoo_yaml(CONF_FILE)["CassieMultiGait-v0"]
+    folder = REPO_ROOT / "training_runs" / "multi"
+    run = read_zoo_yaml(folder / "config.yml")
+    (snapshot,) = folder.glob("rl_model_[0-9]*_steps.zip")
+    trained_to = int(snapshot.name.split("_")[2])
+    ran, replayed = (Schedule.from_config(c["schedule"]) for c in (run, recipe))
+    counts = {s.start + d for s in ran.stages for d in (-1, 0, 1)}
+    counts |= {s.until + d for s in ran.stages if s.until for d in (-1, 0, 1)}
+    counts |= {(s.start + s.until) // 2 for s in ran.stages if s.until}
+    for samples in sorted(c for c in counts if 0 <= c <= trained_to) + [trained_to]:
+        assert replayed.values_at(samples, recipe.get("env_kwargs") or {}, {}) == ran.values_at(
+            samples, run["env_kwargs"], {}
+        ), samples
+
+
 def test_a_rejected_env_value_names_its_stage_and_key():
     def make_env(kwargs):
         if kwargs.get("period", 1.0) <= 0:

@@ -110,33 +110,28 @@ CassieMultiGait-v0:
     - from: 36_250_000
       why: >-
         a third of the hop commands backwards (vx ~ U[-0.5, 1.0] for the hop family, U[0, 1.0]
-        before; offset_probs repeated, since a stage's multi_gait_kwargs replace the whole
-        dict): under a zero command the hop has drifted forward at 0.23 to 0.27 m/s since
+        before): under a zero command the hop has drifted forward at 0.23 to 0.27 m/s since
         20.5M, and R_cmd 2.0 did not move that (0.25 at 31.5M, 0.27 at 36.0M) while it brought
         every other gait closer to its command (walk 0.41 / 0.83 / 1.23 m/s under 0.5 / 1.0 /
         1.5 at 36.0M, 0.32 / 0.64 / 1.00 at 31.5M). The single-gait hop's drift came down
         from 0.27 to 0.14 m/s the same way
       env_kwargs:
         multi_gait_kwargs:
-          offset_probs: [0.45, 0.35, 0.2]
           forward_speeds: {hop: [-0.5, 1.0]}
     - from: 38_750_000
       why: >-
         the run family's swing ratios U[0.55, 0.75] instead of U[0.5, 0.7] (flight in 10% to
-        50% of each cycle asked, 0 to 40% before; the run preset's 0.6 inside; stages 1 and 6
-        repeated): running faster did not bring the flight. At 31.5M the run had a flight in
+        50% of each cycle asked, 0 to 40% before; the run preset's 0.6 inside): running faster did not bring the flight. At 31.5M the run had a flight in
         29-34% of its cycles at 1.18 / 1.45 m/s, at 36.0M in 24-30% at 1.35 / 1.64 m/s, where
         the bar asks 90%; its duty stayed at 0.50-0.51 against the 0.4 commanded, a stance
         that begins early and ends late (Fig. 5 at 29.5M)
       env_kwargs:
         multi_gait_kwargs:
-          offset_probs: [0.45, 0.35, 0.2]
-          forward_speeds: {hop: [-0.5, 1.0]}
           swing_ranges: {run: [0.55, 0.75]}
     - from: 42_500_000
       why: >-
         more gallop draws (offset_probs 0.4 / 0.3 / 0.3: the gallop family 0.13 -> 0.20 of the
-        drawn gaits, hop 0.40 -> 0.36, walk and run 0.32 -> 0.29; stages 6 and 7 repeated): the
+        drawn gaits, hop 0.40 -> 0.36, walk and run 0.32 -> 0.29): the
         gallop's offset has stayed at 0.59 to 0.62 against the preset's 0.75 in every
         evaluation since 27.5M (0.62 / 0.61 at 42.0M), its left-foot agreement at 0.79-0.82
         against 0.85, while its draws spread over offsets 0.05 to 0.45 of a cycle around the
@@ -144,25 +139,20 @@ CassieMultiGait-v0:
       env_kwargs:
         multi_gait_kwargs:
           offset_probs: [0.4, 0.3, 0.3]
-          forward_speeds: {hop: [-0.5, 1.0]}
-          swing_ranges: {run: [0.55, 0.75]}
     - from: 48_250_000
       why: >-
         the gallop's draws gathered around its preset (offsets U[0.15, 0.35] instead of U[0,
         0.5], swings U[0.4, 0.6] instead of U[0.35, 0.7]; a quarter of them within 0.05 of
         both the preset's offset and swing, 7% before; the family 0.20 -> 0.25 of the drawn
         gaits, since the draws near 0 and 0.5 that counted as hops, walks and runs are gone:
-        hop 0.36 -> 0.34, run 0.16 -> 0.15, walk 0.12 -> 0.11, over 20,000 draws; stages 6 to 8
-        repeated): stage 8's larger share left the offset where it was (0.61 / 0.61 at 48.0M
+        hop 0.36 -> 0.34, run 0.16 -> 0.15, walk 0.12 -> 0.11, over 20,000 draws): stage 8's larger share left the offset where it was (0.61 / 0.61 at 48.0M
         against 0.75, 0.59 to 0.62 since 27.5M), and the policy does follow the offset it is
         given, short of it by the most at the preset: at 46.0M theta_right 0.15 / 0.25 / 0.35 was galloped at
         0.23-0.26 / 0.38-0.40 / 0.42-0.43 (2 episodes each at 0.5 and 1.0 m/s). The right foot's
         duty, 0.61 against 0.5 at 0.5 m/s, fails as well
       env_kwargs:
         multi_gait_kwargs:
-          offset_probs: [0.4, 0.3, 0.3]
-          forward_speeds: {hop: [-0.5, 1.0]}
-          swing_ranges: {run: [0.55, 0.75], gallop: [0.4, 0.6]}
+          swing_ranges: {gallop: [0.4, 0.6]}
           gallop_offset_range: [0.15, 0.35]
     - from: 52_500_000
       until: 54_500_000
@@ -223,8 +213,7 @@ CassieMultiGait-v0:
         foot_force_exponent: 1.0
     - from: 77_000_000
       why: >-
-        cycle periods drawn from U[0.5, 0.7] s instead of U[0.6, 0.8] (stage 9's
-        multi_gait_kwargs repeated), centred on the presets' 0.6 s, where the bars are judged:
+        cycle periods drawn from U[0.5, 0.7] s instead of U[0.6, 0.8], centred on the presets' 0.6 s, where the bars are judged:
         at 76.0M the policy's feet lag its clock at the short end of the range it trains on and
         lead it at the long end, and it keeps the schedule best in the middle. Under the walk
         at 1.0 m/s (3 episodes from rest per period) the share of steps in contact over the
@@ -240,15 +229,10 @@ CassieMultiGait-v0:
         episodes each)
       env_kwargs:
         multi_gait_kwargs:
-          offset_probs: [0.4, 0.3, 0.3]
-          forward_speeds: {hop: [-0.5, 1.0]}
-          swing_ranges: {run: [0.55, 0.75], gallop: [0.4, 0.6]}
-          gallop_offset_range: [0.15, 0.35]
           period_range: [0.5, 0.7]
     - from: 86_500_000
       why: >-
-        half the hops commanded in place (zero_command_probs {hop: 0.5}; stage 14's
-        multi_gait_kwargs repeated), the share the single-gait hop met its bar under a zero
+        half the hops commanded in place (zero_command_probs {hop: 0.5}), the share the single-gait hop met its bar under a zero
         command with (docs/training/hop.md: 12 of 16 criteria with a tenth of its commands
         zero, 13 with a quarter, 13 to 16 with a half, all 16 6.75M samples on). Here a hop was 34% of the draws and a tenth of those were
         zero, 3.4% of all. The hop under a zero command was the one gait not moving under
@@ -260,16 +244,11 @@ CassieMultiGait-v0:
         foot's swing contacts bear their weight (median 193-411 N)
       env_kwargs:
         multi_gait_kwargs:
-          offset_probs: [0.4, 0.3, 0.3]
-          forward_speeds: {hop: [-0.5, 1.0]}
-          swing_ranges: {run: [0.55, 0.75], gallop: [0.4, 0.6]}
-          gallop_offset_range: [0.15, 0.35]
-          period_range: [0.5, 0.7]
           zero_command_probs: {hop: 0.5}
     - from: 100_000_000
       why: >-
         the hop family's gait terms doubled, E[R_bipedal] 1.5 -> 3.0 for the hop alone
-        (family_weights; stage 15's multi_gait_kwargs repeated): the hop under a zero command
+        (family_weights): the hop under a zero command
         has not moved since 77M (bar agreement 0.76-0.85 and duty 0.65-0.74 against 0.5 from
         80.0M to 100.0M; the hop's training agreement 0.751-0.773 in every 1M bin from 77M to
         100M), though this reward prefers the single-gait hop's gait to it. Scored by it at
@@ -282,17 +261,10 @@ CassieMultiGait-v0:
         narrow it at 0.5 m/s to 0.030, where the hop's speed error (0.168) fails the bar
       env_kwargs:
         multi_gait_kwargs:
-          offset_probs: [0.4, 0.3, 0.3]
-          forward_speeds: {hop: [-0.5, 1.0]}
-          swing_ranges: {run: [0.55, 0.75], gallop: [0.4, 0.6]}
-          gallop_offset_range: [0.15, 0.35]
-          period_range: [0.5, 0.7]
-          zero_command_probs: {hop: 0.5}
           family_weights: {hop: {cmd: 3.0, bipedal: 3.0}}
     - from: 105_000_000
       why: >-
-        R_cmd 3.0 -> 4.5 for the walk and the run alone (family_weights; stage 16's
-        multi_gait_kwargs repeated), the next step of the line that took the walk agent to its
+        R_cmd 3.0 -> 4.5 for the walk and the run alone (family_weights), the next step of the line that took the walk agent to its
         bar (R_cmd 2.0 -> 3.0 with the speed error scale 1.0 -> 1.25) and that moved these speeds
         in stage 11: the two speed errors that fail their bars stand still, the walk's at 1.5 m/s
         0.166-0.174 at every bar evaluation from 89.0M to 105.0M (bar 0.15), the run's at 2.0
@@ -306,16 +278,7 @@ CassieMultiGait-v0:
         the stance feet's speed cost twice as large below a friction of 0.6)
       env_kwargs:
         multi_gait_kwargs:
-          offset_probs: [0.4, 0.3, 0.3]
-          forward_speeds: {hop: [-0.5, 1.0]}
-          swing_ranges: {run: [0.55, 0.75], gallop: [0.4, 0.6]}
-          gallop_offset_range: [0.15, 0.35]
-          period_range: [0.5, 0.7]
-          zero_command_probs: {hop: 0.5}
-          family_weights:
-            hop: {cmd: 3.0, bipedal: 3.0}
-            walk: {cmd: 4.5}
-            run: {cmd: 4.5}
+          family_weights: {walk: {cmd: 4.5}, run: {cmd: 4.5}}
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
