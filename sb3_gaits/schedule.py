@@ -217,6 +217,12 @@ class Schedule:
             ) from failure
 
 
+def merged(values: dict, changes: dict) -> dict:
+    """``values`` with ``changes`` in place as a stage in force sets them: nested mappings
+    merged key by key, anything else replaced (``values`` itself is left as it was)."""
+    return _ramped(values, changes, 1.0)
+
+
 def _unset_ramps(current: dict, target: dict, prefix: str = "") -> list[str]:
     """Keys (dotted) of the numbers in ``target`` that :func:`_ramped` could not ramp, because
     ``current`` has no number to start from."""

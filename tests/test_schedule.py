@@ -14,7 +14,7 @@ from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
 
 import sb3_gaits  # noqa: F401
 from sb3_gaits.actor_workers import ActorWorkerVecEnv
-from sb3_gaits.schedule import RebuildableEnv, Schedule, ScheduleCallback
+from sb3_gaits.schedule import RebuildableEnv, Schedule, ScheduleCallback, merged
 
 needs_model = pytest.mark.skipif(
     not os.environ.get("MENAGERIE_ROOT"), reason="no offline Cassie model (MENAGERIE_ROOT)"
@@ -103,6 +103,16 @@ def test_nested_mappings_merge_key_by_key_in_a_ramp_and_after_it():
     assert schedule.stages[0].env_kwargs["multi_gait_kwargs"]["family_weights"] == {
         "hop": {"cmd": 3.0}
     }  # merging leaves the stages as written
+
+
+def test_merged_changes_values_as_a_stage_does_and_leaves_them_as_they_were():
+    values = {"foot_force_scale": 150.0, "multi_gait_kwargs": {"period_range": [0.5, 0.7]}}
+    changes = {"foot_force_scale": 100.0, "multi_gait_kwargs": {"family_weights": {"walk": {}}}}
+    assert merged(values, changes) == {
+        "foot_force_scale": 100.0,
+        "multi_gait_kwargs": {"period_range": [0.5, 0.7], "family_weights": {"walk": {}}},
+    }
+    assert values == {"foot_force_scale": 150.0, "multi_gait_kwargs": {"period_range": [0.5, 0.7]}}
 
 
 def test_the_multi_gait_recipe_resolves_to_the_settings_of_the_committed_run():

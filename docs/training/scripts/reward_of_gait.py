@@ -10,10 +10,11 @@ acts on its own normalization statistics, so a single-gait agent whose gait has 
 A policy that earns less than another agent's gait under its own reward sits in a local optimum
 the reward does not hold it in; one that earns more is held there by the reward.
 
-``--env-kwargs`` replaces some of those keywords, to ask how a changed reward would score the
-same gaits, e.g. ``weights:"{'cmd': 1.0, 'bipedal': 1.5}"``, a stage not yet trained. Each
-keyword is replaced whole: to change the multi-gait layer's ``family_weights``, pass the
-checkpoint's whole ``multi_gait_kwargs`` with it added.
+``--env-kwargs`` changes some of those keywords, to ask how a changed reward would score the
+same gaits, e.g. ``weights:"{'cmd': 1.0, 'bipedal': 1.5}"``, a stage not yet trained. They
+apply as a schedule stage's do: a nested mapping merges key by key, so
+``multi_gait_kwargs:"{'family_weights': {'walk': {'cmd': 4.5}}}"`` keeps the checkpoint's other
+multi-gait keywords and families.
 
 Run: ``MENAGERIE_ROOT=../shared/menagerie python docs/training/scripts/reward_of_gait.py
 MULTI_CHECKPOINT AGENT [AGENT ...] --gait hop --vx 0 [--env-kwargs KEY:VALUE ...]``
@@ -29,6 +30,7 @@ from rl_zoo3.utils import StoreDict
 import sb3_gaits  # noqa: F401  (registers the envs)
 from sb3_gaits.evaluation import make_eval_env, replay_env_kwargs
 from sb3_gaits.run_folder import find_vecnormalize, resolve_agent
+from sb3_gaits.schedule import merged
 from sb3_gaits.zoo import load_model
 
 ENV_ID = "CassieMultiGait-v0"
@@ -79,14 +81,13 @@ def main() -> None:
         nargs="+",
         action=StoreDict,
         default={},
-        help="env keywords replacing the checkpoint's own (KEY:VALUE, as for train)",
+        help="env keywords changing the checkpoint's own, as a schedule stage does (KEY:VALUE)",
     )
     args = parser.parse_args()
 
     scored_by = replay_env_kwargs(resolve_agent(args.multi_checkpoint, ENV_ID)[0], ENV_ID)
     env_kwargs = {
-        **scored_by,
-        **args.env_kwargs,
+        **merged(scored_by, args.env_kwargs),
         "gait": args.gait,
         "command": (args.vx, 0.0),
         "dynamics_randomization": True,
