@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 620974431
+    - 2366293886
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieMultiGait-v0_1/rl_model_105000000_steps.zip
+    - logs/ppo_lstm/CassieMultiGait-v0_2/rl_model_112000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory
