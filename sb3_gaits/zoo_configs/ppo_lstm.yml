@@ -120,11 +120,12 @@ CassieMultiGait-v0:
           forward_speeds: {hop: [-0.5, 1.0]}
     - from: 38_750_000
       why: >-
-        the run family's swing ratios U[0.55, 0.75] instead of U[0.5, 0.7] (flight in 10% to
-        50% of each cycle asked, 0 to 40% before; the run preset's 0.6 inside): running faster did not bring the flight. At 31.5M the run had a flight in
-        29-34% of its cycles at 1.18 / 1.45 m/s, at 36.0M in 24-30% at 1.35 / 1.64 m/s, where
-        the bar asks 90%; its duty stayed at 0.50-0.51 against the 0.4 commanded, a stance
-        that begins early and ends late (Fig. 5 at 29.5M)
+        the run family's swing ratios U[0.55, 0.75] instead of U[0.5, 0.7] (flight in 10% to 50%
+        of each cycle asked, 0 to 40% before; the run preset's 0.6 inside): running faster did
+        not bring the flight. At 31.5M the run had a flight in 29-34% of its cycles at 1.18 /
+        1.45 m/s, at 36.0M in 24-30% at 1.35 / 1.64 m/s, where the bar asks 90%; its duty stayed
+        at 0.50-0.51 against the 0.4 commanded, a stance that begins early and ends late (Fig. 5
+        at 29.5M)
       env_kwargs:
         multi_gait_kwargs:
           swing_ranges: {run: [0.55, 0.75]}
@@ -142,14 +143,15 @@ CassieMultiGait-v0:
     - from: 48_250_000
       why: >-
         the gallop's draws gathered around its preset (offsets U[0.15, 0.35] instead of U[0,
-        0.5], swings U[0.4, 0.6] instead of U[0.35, 0.7]; a quarter of them within 0.05 of
-        both the preset's offset and swing, 7% before; the family 0.20 -> 0.25 of the drawn
-        gaits, since the draws near 0 and 0.5 that counted as hops, walks and runs are gone:
-        hop 0.36 -> 0.34, run 0.16 -> 0.15, walk 0.12 -> 0.11, over 20,000 draws): stage 8's larger share left the offset where it was (0.61 / 0.61 at 48.0M
-        against 0.75, 0.59 to 0.62 since 27.5M), and the policy does follow the offset it is
-        given, short of it by the most at the preset: at 46.0M theta_right 0.15 / 0.25 / 0.35 was galloped at
-        0.23-0.26 / 0.38-0.40 / 0.42-0.43 (2 episodes each at 0.5 and 1.0 m/s). The right foot's
-        duty, 0.61 against 0.5 at 0.5 m/s, fails as well
+        0.5], swings U[0.4, 0.6] instead of U[0.35, 0.7]; a quarter of them within 0.05 of both
+        the preset's offset and swing, 7% before; the family 0.20 -> 0.25 of the drawn gaits,
+        since the draws near 0 and 0.5 that counted as hops, walks and runs are gone: hop 0.36
+        -> 0.34, run 0.16 -> 0.15, walk 0.12 -> 0.11, over 20,000 draws): stage 8's larger share
+        left the offset where it was (0.61 / 0.61 at 48.0M against 0.75, 0.59 to 0.62 since
+        27.5M), and the policy does follow the offset it is given, short of it by the most at
+        the preset: at 46.0M theta_right 0.15 / 0.25 / 0.35 was galloped at 0.23-0.26 /
+        0.38-0.40 / 0.42-0.43 (2 episodes each at 0.5 and 1.0 m/s). The right foot's duty, 0.61
+        against 0.5 at 0.5 m/s, fails as well
       env_kwargs:
         multi_gait_kwargs:
           swing_ranges: {gallop: [0.4, 0.6]}
@@ -213,35 +215,36 @@ CassieMultiGait-v0:
         foot_force_exponent: 1.0
     - from: 77_000_000
       why: >-
-        cycle periods drawn from U[0.5, 0.7] s instead of U[0.6, 0.8], centred on the presets' 0.6 s, where the bars are judged:
-        at 76.0M the policy's feet lag its clock at the short end of the range it trains on and
-        lead it at the long end, and it keeps the schedule best in the middle. Under the walk
-        at 1.0 m/s (3 episodes from rest per period) the share of steps in contact over the
-        first / second half of each commanded swing (a late lift-off / an early touchdown) was
-        0.26 / 0.00 at 0.6 s, 0.16 / 0.08 at 0.7 s and 0.03 / 0.25 at 0.8 s, its agreement
-        0.932 / 0.902, 0.949 / 0.948 and 0.929 / 0.956. At 0.7 s against 0.6 s: the walk at
-        1.5 m/s 0.949 / 0.948 against 0.913 / 0.884, the gallop at 1.0 m/s 0.934 / 0.882
-        against 0.872 / 0.912, the hop at 0.5 m/s 0.928 / 0.899 against 0.864 / 0.862. At 0.5
-        s nothing fell (walk, run, hop and gallop, 3 episodes each), the lag larger (first
-        halves 0.19-0.49). The multi-gait env's standing preset moved from 0.8 s to 0.6 s with
-        it, so that every preset lies in the drawn range: at 76.0M standing held still alike
-        at 0.5, 0.6 and 0.8 s (0.021 / 0.021 / 0.020 m/s, both feet down throughout, 5
-        episodes each)
+        cycle periods drawn from U[0.5, 0.7] s instead of U[0.6, 0.8], centred on the presets'
+        0.6 s, where the bars are judged: at 76.0M the policy's feet lag its clock at the short
+        end of the range it trains on and lead it at the long end, and it keeps the schedule
+        best in the middle. Under the walk at 1.0 m/s (3 episodes from rest per period) the
+        share of steps in contact over the first / second half of each commanded swing (a late
+        lift-off / an early touchdown) was 0.26 / 0.00 at 0.6 s, 0.16 / 0.08 at 0.7 s and 0.03 /
+        0.25 at 0.8 s, its agreement 0.932 / 0.902, 0.949 / 0.948 and 0.929 / 0.956. At 0.7 s
+        against 0.6 s: the walk at 1.5 m/s 0.949 / 0.948 against 0.913 / 0.884, the gallop at
+        1.0 m/s 0.934 / 0.882 against 0.872 / 0.912, the hop at 0.5 m/s 0.928 / 0.899 against
+        0.864 / 0.862. At 0.5 s nothing fell (walk, run, hop and gallop, 3 episodes each), the
+        lag larger (first halves 0.19-0.49). The multi-gait env's standing preset moved from 0.8
+        s to 0.6 s with it, so that every preset lies in the drawn range: at 76.0M standing held
+        still alike at 0.5, 0.6 and 0.8 s (0.021 / 0.021 / 0.020 m/s, both feet down throughout,
+        5 episodes each)
       env_kwargs:
         multi_gait_kwargs:
           period_range: [0.5, 0.7]
     - from: 86_500_000
       why: >-
-        half the hops commanded in place (zero_command_probs {hop: 0.5}), the share the single-gait hop met its bar under a zero
-        command with (docs/training/hop.md: 12 of 16 criteria with a tenth of its commands
-        zero, 13 with a quarter, 13 to 16 with a half, all 16 6.75M samples on). Here a hop was 34% of the draws and a tenth of those were
-        zero, 3.4% of all. The hop under a zero command was the one gait not moving under
-        stage 14: bar agreement 0.821 / 0.837 at 80.0M, 0.80 / 0.80 at 83.0M, 0.807 / 0.804 at
-        85.0M (bar 0.9), duty 0.68-0.70 against 0.5, 1.29-1.41 touchdowns a cycle; the hop's
-        training agreement 0.751-0.766 in every 1M bin from 77M to 86M. At 85.0M (3 episodes
-        from rest) a foot was down in 37% / 40% of its commanded-swing steps, lightly (median
-        82 / 61 N against 366 / 370 N in stance), where the run's and the gallop's right
-        foot's swing contacts bear their weight (median 193-411 N)
+        half the hops commanded in place (zero_command_probs {hop: 0.5}), the share the
+        single-gait hop met its bar under a zero command with (docs/training/hop.md: 12 of 16
+        criteria with a tenth of its commands zero, 13 with a quarter, 13 to 16 with a half, all
+        16 6.75M samples on). Here a hop was 34% of the draws and a tenth of those were zero,
+        3.4% of all. The hop under a zero command was the one gait not moving under stage 14:
+        bar agreement 0.821 / 0.837 at 80.0M, 0.80 / 0.80 at 83.0M, 0.807 / 0.804 at 85.0M (bar
+        0.9), duty 0.68-0.70 against 0.5, 1.29-1.41 touchdowns a cycle; the hop's training
+        agreement 0.751-0.766 in every 1M bin from 77M to 86M. At 85.0M (3 episodes from rest) a
+        foot was down in 37% / 40% of its commanded-swing steps, lightly (median 82 / 61 N
+        against 366 / 370 N in stance), where the run's and the gallop's right foot's swing
+        contacts bear their weight (median 193-411 N)
       env_kwargs:
         multi_gait_kwargs:
           zero_command_probs: {hop: 0.5}
@@ -264,18 +267,19 @@ CassieMultiGait-v0:
           family_weights: {hop: {cmd: 3.0, bipedal: 3.0}}
     - from: 105_000_000
       why: >-
-        R_cmd 3.0 -> 4.5 for the walk and the run alone (family_weights), the next step of the line that took the walk agent to its
-        bar (R_cmd 2.0 -> 3.0 with the speed error scale 1.0 -> 1.25) and that moved these speeds
-        in stage 11: the two speed errors that fail their bars stand still, the walk's at 1.5 m/s
-        0.166-0.174 at every bar evaluation from 89.0M to 105.0M (bar 0.15), the run's at 2.0
-        m/s 0.241-0.259 from 76.0M (bar 0.2). Per second from rest at 103.0M
-        (docs/training/scripts/speed_trace.py, 5 episodes): the walk at 1.5 m/s loses
-        0.091-0.103 in its first 2 s, as the shipped walk agent does (0.090-0.107), but then sits
-        0.006-0.112 off the command on average (the walk agent 0.014-0.058) and swings 0.070-0.078
-        about its own mean within a stride (0.048-0.057); the run at 2.0 m/s loses 0.132-0.170
-        in its first 2 s and then sits 0.034-0.179 off the command, slower on the slippery draws
-        (at 95.25M, 20 episodes: settled speed 1.77-2.08 m/s, correlated 0.63 with the friction,
-        the stance feet's speed cost twice as large below a friction of 0.6)
+        R_cmd 3.0 -> 4.5 for the walk and the run alone (family_weights), the next step of the
+        line that took the walk agent to its bar (R_cmd 2.0 -> 3.0 with the speed error scale
+        1.0 -> 1.25) and that moved these speeds in stage 11: the two speed errors that fail
+        their bars stand still, the walk's at 1.5 m/s 0.166-0.174 at every bar evaluation from
+        89.0M to 105.0M (bar 0.15), the run's at 2.0 m/s 0.241-0.259 from 76.0M (bar 0.2). Per
+        second from rest at 103.0M (docs/training/scripts/speed_trace.py, 5 episodes): the walk
+        at 1.5 m/s loses 0.091-0.103 in its first 2 s, as the shipped walk agent does
+        (0.090-0.107), but then sits 0.006-0.112 off the command on average (the walk agent
+        0.014-0.058) and swings 0.070-0.078 about its own mean within a stride (0.048-0.057);
+        the run at 2.0 m/s loses 0.132-0.170 in its first 2 s and then sits 0.034-0.179 off the
+        command, slower on the slippery draws (at 95.25M, 20 episodes: settled speed 1.77-2.08
+        m/s, correlated 0.63 with the friction, the stance feet's speed cost twice as large
+        below a friction of 0.6)
       env_kwargs:
         multi_gait_kwargs:
           family_weights: {walk: {cmd: 4.5}, run: {cmd: 4.5}}
