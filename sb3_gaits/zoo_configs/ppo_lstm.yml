@@ -283,6 +283,25 @@ CassieMultiGait-v0:
       env_kwargs:
         multi_gait_kwargs:
           family_weights: {walk: {cmd: 4.5}, run: {cmd: 4.5}}
+    - from: 127_000_000
+      why: >-
+        more of the draws to the walk and the run, the two families whose speed errors fail
+        their bars and have stopped moving, taken from the standing and the gallop, which meet
+        theirs (offset_probs [0.4, 0.3, 0.3] -> [0.4, 0.35, 0.25], stand_prob 0.15 -> 0.1;
+        of 40,000 draws the walk's share 0.112 -> 0.138, the run's 0.146 -> 0.180, the hop's
+        0.339 -> 0.359, the gallop's 0.254 -> 0.222, standing's 0.150 -> 0.100). Under stage 17
+        the walk's error at 1.5 m/s was 0.158-0.169 at every bar evaluation from 110.0M to
+        126.5M (bar 0.15) and the run's at 2.0 m/s 0.216-0.224 (bar 0.2), after 0.241-0.259
+        before it; in training, the walk's and the run's mean speed errors in every 1M bin from
+        105M to 127M were 0.276-0.354 and 0.450-0.556 with no trend. The reward prefers the
+        shipped walk agent's walk at 1.5 m/s to this policy's (0.550 a step against 0.531 at
+        114.0M, docs/training/scripts/reward_of_gait.py), a walk the policy has not found.
+        Standing met its bar wherever it was measured from 116.0M on (0.023 m/s at 116.0M,
+        0.015 at 124.0M; bar 0.05), the gallop at every evaluation from 116.0M to 126.5M
+      env_kwargs:
+        multi_gait_kwargs:
+          offset_probs: [0.4, 0.35, 0.25]
+          stand_prob: 0.1
 CassieStand-v0: *paper
 # The recommended walk recipe: the shipped walk agent's final settings from the start where
 # its history (walk_history.yml, docs/training/walk.md) shows they help, and the two changes
