@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 2366293886
+    - 931870077
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieMultiGait-v0_2/rl_model_112000000_steps.zip
+    - logs/ppo_lstm/CassieMultiGait-v0_4/rl_model_127000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

@@ -121,14 +121,9 @@
               hop:
               - -0.5
               - 1.0
-            offset_probs:
-            - 0.45
-            - 0.35
-            - 0.2
         from: 36250000
         why: 'a third of the hop commands backwards (vx ~ U[-0.5, 1.0] for the hop
-          family, U[0, 1.0] before; offset_probs repeated, since a stage''s multi_gait_kwargs
-          replace the whole dict): under a zero command the hop has drifted forward
+          family, U[0, 1.0] before): under a zero command the hop has drifted forward
           at 0.23 to 0.27 m/s since 20.5M, and R_cmd 2.0 did not move that (0.25 at
           31.5M, 0.27 at 36.0M) while it brought every other gait closer to its command
           (walk 0.41 / 0.83 / 1.23 m/s under 0.5 / 1.0 / 1.5 at 36.0M, 0.32 / 0.64
@@ -136,14 +131,6 @@
           m/s the same way'
       - env_kwargs:
           multi_gait_kwargs:
-            forward_speeds:
-              hop:
-              - -0.5
-              - 1.0
-            offset_probs:
-            - 0.45
-            - 0.35
-            - 0.2
             swing_ranges:
               run:
               - 0.55
@@ -151,66 +138,47 @@
         from: 38750000
         why: 'the run family''s swing ratios U[0.55, 0.75] instead of U[0.5, 0.7]
           (flight in 10% to 50% of each cycle asked, 0 to 40% before; the run preset''s
-          0.6 inside; stages 1 and 6 repeated): running faster did not bring the flight.
-          At 31.5M the run had a flight in 29-34% of its cycles at 1.18 / 1.45 m/s,
-          at 36.0M in 24-30% at 1.35 / 1.64 m/s, where the bar asks 90%; its duty
-          stayed at 0.50-0.51 against the 0.4 commanded, a stance that begins early
-          and ends late (Fig. 5 at 29.5M)'
+          0.6 inside): running faster did not bring the flight. At 31.5M the run had
+          a flight in 29-34% of its cycles at 1.18 / 1.45 m/s, at 36.0M in 24-30%
+          at 1.35 / 1.64 m/s, where the bar asks 90%; its duty stayed at 0.50-0.51
+          against the 0.4 commanded, a stance that begins early and ends late (Fig.
+          5 at 29.5M)'
       - env_kwargs:
           multi_gait_kwargs:
-            forward_speeds:
-              hop:
-              - -0.5
-              - 1.0
             offset_probs:
             - 0.4
             - 0.3
             - 0.3
-            swing_ranges:
-              run:
-              - 0.55
-              - 0.75
         from: 42500000
         why: 'more gallop draws (offset_probs 0.4 / 0.3 / 0.3: the gallop family 0.13
-          -> 0.20 of the drawn gaits, hop 0.40 -> 0.36, walk and run 0.32 -> 0.29;
-          stages 6 and 7 repeated): the gallop''s offset has stayed at 0.59 to 0.62
-          against the preset''s 0.75 in every evaluation since 27.5M (0.62 / 0.61
-          at 42.0M), its left-foot agreement at 0.79-0.82 against 0.85, while its
-          draws spread over offsets 0.05 to 0.45 of a cycle around the preset''s 0.25
-          and stage 1 had cut the family to 0.13 to give the hop more'
+          -> 0.20 of the drawn gaits, hop 0.40 -> 0.36, walk and run 0.32 -> 0.29):
+          the gallop''s offset has stayed at 0.59 to 0.62 against the preset''s 0.75
+          in every evaluation since 27.5M (0.62 / 0.61 at 42.0M), its left-foot agreement
+          at 0.79-0.82 against 0.85, while its draws spread over offsets 0.05 to 0.45
+          of a cycle around the preset''s 0.25 and stage 1 had cut the family to 0.13
+          to give the hop more'
       - env_kwargs:
           multi_gait_kwargs:
-            forward_speeds:
-              hop:
-              - -0.5
-              - 1.0
             gallop_offset_range:
             - 0.15
             - 0.35
-            offset_probs:
-            - 0.4
-            - 0.3
-            - 0.3
             swing_ranges:
               gallop:
               - 0.4
               - 0.6
-              run:
-              - 0.55
-              - 0.75
         from: 48250000
         why: 'the gallop''s draws gathered around its preset (offsets U[0.15, 0.35]
           instead of U[0, 0.5], swings U[0.4, 0.6] instead of U[0.35, 0.7]; a quarter
           of them within 0.05 of both the preset''s offset and swing, 7% before; the
           family 0.20 -> 0.25 of the drawn gaits, since the draws near 0 and 0.5 that
           counted as hops, walks and runs are gone: hop 0.36 -> 0.34, run 0.16 ->
-          0.15, walk 0.12 -> 0.11, over 20,000 draws; stages 6 to 8 repeated): stage
-          8''s larger share left the offset where it was (0.61 / 0.61 at 48.0M against
-          0.75, 0.59 to 0.62 since 27.5M), and the policy does follow the offset it
-          is given, short of it by the most at the preset: at 46.0M theta_right 0.15
-          / 0.25 / 0.35 was galloped at 0.23-0.26 / 0.38-0.40 / 0.42-0.43 (2 episodes
-          each at 0.5 and 1.0 m/s). The right foot''s duty, 0.61 against 0.5 at 0.5
-          m/s, fails as well'
+          0.15, walk 0.12 -> 0.11, over 20,000 draws): stage 8''s larger share left
+          the offset where it was (0.61 / 0.61 at 48.0M against 0.75, 0.59 to 0.62
+          since 27.5M), and the policy does follow the offset it is given, short of
+          it by the most at the preset: at 46.0M theta_right 0.15 / 0.25 / 0.35 was
+          galloped at 0.23-0.26 / 0.38-0.40 / 0.42-0.43 (2 episodes each at 0.5 and
+          1.0 m/s). The right foot''s duty, 0.61 against 0.5 at 0.5 m/s, fails as
+          well'
       - env_kwargs:
           foot_force_scale: 150.0
         from: 52500000
@@ -276,177 +244,111 @@
           N)'
       - env_kwargs:
           multi_gait_kwargs:
-            forward_speeds:
-              hop:
-              - -0.5
-              - 1.0
-            gallop_offset_range:
-            - 0.15
-            - 0.35
-            offset_probs:
-            - 0.4
-            - 0.3
-            - 0.3
             period_range:
             - 0.5
             - 0.7
-            swing_ranges:
-              gallop:
-              - 0.4
-              - 0.6
-              run:
-              - 0.55
-              - 0.75
         from: 77000000
-        why: 'cycle periods drawn from U[0.5, 0.7] s instead of U[0.6, 0.8] (stage
-          9''s multi_gait_kwargs repeated), centred on the presets'' 0.6 s, where
-          the bars are judged: at 76.0M the policy''s feet lag its clock at the short
-          end of the range it trains on and lead it at the long end, and it keeps
-          the schedule best in the middle. Under the walk at 1.0 m/s (3 episodes from
-          rest per period) the share of steps in contact over the first / second half
-          of each commanded swing (a late lift-off / an early touchdown) was 0.26
-          / 0.00 at 0.6 s, 0.16 / 0.08 at 0.7 s and 0.03 / 0.25 at 0.8 s, its agreement
-          0.932 / 0.902, 0.949 / 0.948 and 0.929 / 0.956. At 0.7 s against 0.6 s:
-          the walk at 1.5 m/s 0.949 / 0.948 against 0.913 / 0.884, the gallop at 1.0
-          m/s 0.934 / 0.882 against 0.872 / 0.912, the hop at 0.5 m/s 0.928 / 0.899
-          against 0.864 / 0.862. At 0.5 s nothing fell (walk, run, hop and gallop,
-          3 episodes each), the lag larger (first halves 0.19-0.49). The multi-gait
-          env''s standing preset moved from 0.8 s to 0.6 s with it, so that every
-          preset lies in the drawn range: at 76.0M standing held still alike at 0.5,
-          0.6 and 0.8 s (0.021 / 0.021 / 0.020 m/s, both feet down throughout, 5 episodes
-          each)'
+        why: 'cycle periods drawn from U[0.5, 0.7] s instead of U[0.6, 0.8], centred
+          on the presets'' 0.6 s, where the bars are judged: at 76.0M the policy''s
+          feet lag its clock at the short end of the range it trains on and lead it
+          at the long end, and it keeps the schedule best in the middle. Under the
+          walk at 1.0 m/s (3 episodes from rest per period) the share of steps in
+          contact over the first / second half of each commanded swing (a late lift-off
+          / an early touchdown) was 0.26 / 0.00 at 0.6 s, 0.16 / 0.08 at 0.7 s and
+          0.03 / 0.25 at 0.8 s, its agreement 0.932 / 0.902, 0.949 / 0.948 and 0.929
+          / 0.956. At 0.7 s against 0.6 s: the walk at 1.5 m/s 0.949 / 0.948 against
+          0.913 / 0.884, the gallop at 1.0 m/s 0.934 / 0.882 against 0.872 / 0.912,
+          the hop at 0.5 m/s 0.928 / 0.899 against 0.864 / 0.862. At 0.5 s nothing
+          fell (walk, run, hop and gallop, 3 episodes each), the lag larger (first
+          halves 0.19-0.49). The multi-gait env''s standing preset moved from 0.8
+          s to 0.6 s with it, so that every preset lies in the drawn range: at 76.0M
+          standing held still alike at 0.5, 0.6 and 0.8 s (0.021 / 0.021 / 0.020 m/s,
+          both feet down throughout, 5 episodes each)'
       - env_kwargs:
           multi_gait_kwargs:
-            forward_speeds:
-              hop:
-              - -0.5
-              - 1.0
-            gallop_offset_range:
-            - 0.15
-            - 0.35
-            offset_probs:
-            - 0.4
-            - 0.3
-            - 0.3
-            period_range:
-            - 0.5
-            - 0.7
-            swing_ranges:
-              gallop:
-              - 0.4
-              - 0.6
-              run:
-              - 0.55
-              - 0.75
             zero_command_probs:
               hop: 0.5
         from: 86500000
-        why: 'half the hops commanded in place (zero_command_probs {hop: 0.5}; stage
-          14''s multi_gait_kwargs repeated), the share the single-gait hop met its
-          bar under a zero command with (docs/training/hop.md: 12 of 16 criteria with
-          a tenth of its commands zero, 13 with a quarter, 13 to 16 with a half, all
-          16 6.75M samples on). Here a hop was 34% of the draws and a tenth of those
-          were zero, 3.4% of all. The hop under a zero command was the one gait not
-          moving under stage 14: bar agreement 0.821 / 0.837 at 80.0M, 0.80 / 0.80
-          at 83.0M, 0.807 / 0.804 at 85.0M (bar 0.9), duty 0.68-0.70 against 0.5,
-          1.29-1.41 touchdowns a cycle; the hop''s training agreement 0.751-0.766
-          in every 1M bin from 77M to 86M. At 85.0M (3 episodes from rest) a foot
-          was down in 37% / 40% of its commanded-swing steps, lightly (median 82 /
-          61 N against 366 / 370 N in stance), where the run''s and the gallop''s
-          right foot''s swing contacts bear their weight (median 193-411 N)'
+        why: 'half the hops commanded in place (zero_command_probs {hop: 0.5}), the
+          share the single-gait hop met its bar under a zero command with (docs/training/hop.md:
+          12 of 16 criteria with a tenth of its commands zero, 13 with a quarter,
+          13 to 16 with a half, all 16 6.75M samples on). Here a hop was 34% of the
+          draws and a tenth of those were zero, 3.4% of all. The hop under a zero
+          command was the one gait not moving under stage 14: bar agreement 0.821
+          / 0.837 at 80.0M, 0.80 / 0.80 at 83.0M, 0.807 / 0.804 at 85.0M (bar 0.9),
+          duty 0.68-0.70 against 0.5, 1.29-1.41 touchdowns a cycle; the hop''s training
+          agreement 0.751-0.766 in every 1M bin from 77M to 86M. At 85.0M (3 episodes
+          from rest) a foot was down in 37% / 40% of its commanded-swing steps, lightly
+          (median 82 / 61 N against 366 / 370 N in stance), where the run''s and the
+          gallop''s right foot''s swing contacts bear their weight (median 193-411
+          N)'
       - env_kwargs:
           multi_gait_kwargs:
             family_weights:
               hop:
                 bipedal: 3.0
                 cmd: 3.0
-            forward_speeds:
-              hop:
-              - -0.5
-              - 1.0
-            gallop_offset_range:
-            - 0.15
-            - 0.35
-            offset_probs:
-            - 0.4
-            - 0.3
-            - 0.3
-            period_range:
-            - 0.5
-            - 0.7
-            swing_ranges:
-              gallop:
-              - 0.4
-              - 0.6
-              run:
-              - 0.55
-              - 0.75
-            zero_command_probs:
-              hop: 0.5
         from: 100000000
         why: 'the hop family''s gait terms doubled, E[R_bipedal] 1.5 -> 3.0 for the
-          hop alone (family_weights; stage 15''s multi_gait_kwargs repeated): the
-          hop under a zero command has not moved since 77M (bar agreement 0.76-0.85
-          and duty 0.65-0.74 against 0.5 from 80.0M to 100.0M; the hop''s training
-          agreement 0.751-0.773 in every 1M bin from 77M to 100M), though this reward
-          prefers the single-gait hop''s gait to it. Scored by it at 100.0M (docs/training/scripts/reward_of_gait.py,
-          5 episodes of 10 s from rest, randomization on), the shipped hop agent earns
-          0.785 a step in place and 0.777 at 0.5 m/s, this policy 0.742 and 0.694;
-          in place most of the gap is the swing feet''s force (0.062 against 0.125),
-          at 0.5 m/s the forward speed''s term (0.049 against 0.124). With the hop''s
-          E[R_bipedal] at 3.0 the gaps widen to 0.098 in place and 0.087 at 0.5 m/s.
-          The single-gait hop''s own weights (R_cmd 1.0) would widen the gap in place
-          only to 0.051 and narrow it at 0.5 m/s to 0.030, where the hop''s speed
-          error (0.168) fails the bar'
+          hop alone (family_weights): the hop under a zero command has not moved since
+          77M (bar agreement 0.76-0.85 and duty 0.65-0.74 against 0.5 from 80.0M to
+          100.0M; the hop''s training agreement 0.751-0.773 in every 1M bin from 77M
+          to 100M), though this reward prefers the single-gait hop''s gait to it.
+          Scored by it at 100.0M (docs/training/scripts/reward_of_gait.py, 5 episodes
+          of 10 s from rest, randomization on), the shipped hop agent earns 0.785
+          a step in place and 0.777 at 0.5 m/s, this policy 0.742 and 0.694; in place
+          most of the gap is the swing feet''s force (0.062 against 0.125), at 0.5
+          m/s the forward speed''s term (0.049 against 0.124). With the hop''s E[R_bipedal]
+          at 3.0 the gaps widen to 0.098 in place and 0.087 at 0.5 m/s. The single-gait
+          hop''s own weights (R_cmd 1.0) would widen the gap in place only to 0.051
+          and narrow it at 0.5 m/s to 0.030, where the hop''s speed error (0.168)
+          fails the bar'
       - env_kwargs:
           multi_gait_kwargs:
             family_weights:
-              hop:
-                bipedal: 3.0
-                cmd: 3.0
               run:
                 cmd: 4.5
               walk:
                 cmd: 4.5
-            forward_speeds:
-              hop:
-              - -0.5
-              - 1.0
-            gallop_offset_range:
-            - 0.15
-            - 0.35
+        from: 105000000
+        why: 'R_cmd 3.0 -> 4.5 for the walk and the run alone (family_weights), the
+          next step of the line that took the walk agent to its bar (R_cmd 2.0 ->
+          3.0 with the speed error scale 1.0 -> 1.25) and that moved these speeds
+          in stage 11: the two speed errors that fail their bars stand still, the
+          walk''s at 1.5 m/s 0.166-0.174 at every bar evaluation from 89.0M to 105.0M
+          (bar 0.15), the run''s at 2.0 m/s 0.241-0.259 from 76.0M (bar 0.2). Per
+          second from rest at 103.0M (docs/training/scripts/speed_trace.py, 5 episodes):
+          the walk at 1.5 m/s loses 0.091-0.103 in its first 2 s, as the shipped walk
+          agent does (0.090-0.107), but then sits 0.006-0.112 off the command on average
+          (the walk agent 0.014-0.058) and swings 0.070-0.078 about its own mean within
+          a stride (0.048-0.057); the run at 2.0 m/s loses 0.132-0.170 in its first
+          2 s and then sits 0.034-0.179 off the command, slower on the slippery draws
+          (at 95.25M, 20 episodes: settled speed 1.77-2.08 m/s, correlated 0.63 with
+          the friction, the stance feet''s speed cost twice as large below a friction
+          of 0.6)'
+      - env_kwargs:
+          multi_gait_kwargs:
             offset_probs:
             - 0.4
-            - 0.3
-            - 0.3
-            period_range:
-            - 0.5
-            - 0.7
-            swing_ranges:
-              gallop:
-              - 0.4
-              - 0.6
-              run:
-              - 0.55
-              - 0.75
-            zero_command_probs:
-              hop: 0.5
-        from: 105000000
-        why: 'R_cmd 3.0 -> 4.5 for the walk and the run alone (family_weights; stage
-          16''s multi_gait_kwargs repeated), the next step of the line that took the
-          walk agent to its bar (R_cmd 2.0 -> 3.0 with the speed error scale 1.0 ->
-          1.25) and that moved these speeds in stage 11: the two speed errors that
-          fail their bars stand still, the walk''s at 1.5 m/s 0.166-0.174 at every
-          bar evaluation from 89.0M to 105.0M (bar 0.15), the run''s at 2.0 m/s 0.241-0.259
-          from 76.0M (bar 0.2). Per second from rest at 103.0M (docs/training/scripts/speed_trace.py,
-          5 episodes): the walk at 1.5 m/s loses 0.091-0.103 in its first 2 s, as
-          the shipped walk agent does (0.090-0.107), but then sits 0.006-0.112 off
-          the command on average (the walk agent 0.014-0.058) and swings 0.070-0.078
-          about its own mean within a stride (0.048-0.057); the run at 2.0 m/s loses
-          0.132-0.170 in its first 2 s and then sits 0.034-0.179 off the command,
-          slower on the slippery draws (at 95.25M, 20 episodes: settled speed 1.77-2.08
-          m/s, correlated 0.63 with the friction, the stance feet''s speed cost twice
-          as large below a friction of 0.6)'
+            - 0.35
+            - 0.25
+            stand_prob: 0.1
+        from: 127000000
+        why: more of the draws to the walk and the run, the two families whose speed
+          errors fail their bars and have stopped moving, taken from the standing
+          and the gallop, which meet theirs (offset_probs [0.4, 0.3, 0.3] -> [0.4,
+          0.35, 0.25], stand_prob 0.15 -> 0.1; of 40,000 draws the walk's share 0.112
+          -> 0.138, the run's 0.146 -> 0.180, the hop's 0.339 -> 0.359, the gallop's
+          0.254 -> 0.222, standing's 0.150 -> 0.100). Under stage 17 the walk's error
+          at 1.5 m/s was 0.158-0.169 at every bar evaluation from 110.0M to 126.5M
+          (bar 0.15) and the run's at 2.0 m/s 0.216-0.224 (bar 0.2), after 0.241-0.259
+          before it; in training, the walk's and the run's mean speed errors in every
+          1M bin from 105M to 127M were 0.276-0.354 and 0.450-0.556 with no trend.
+          The reward prefers the shipped walk agent's walk at 1.5 m/s to this policy's
+          (0.550 a step against 0.531 at 114.0M, docs/training/scripts/reward_of_gait.py),
+          a walk the policy has not found. Standing met its bar wherever it was measured
+          from 116.0M on (0.023 m/s at 116.0M, 0.015 at 124.0M; bar 0.05), the gallop
+          at every evaluation from 116.0M to 126.5M
   - - target_kl
     - 0.02
   - - trajectories_per_batch
