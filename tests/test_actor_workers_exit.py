@@ -33,12 +33,8 @@ TRAINER = textwrap.dedent(
 
 
 def alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    # A zombie is gone for our purposes; so is a process that exits and is reaped between the
-    # signal above and this read (/proc then answers ESRCH or ENOENT).
+    # A zombie is gone for our purposes. A reaped process has no /proc entry: opening it fails
+    # with ENOENT, or with ESRCH when the process is reaped while it is being opened.
     try:
         with open(f"/proc/{pid}/stat") as f:
             return f.read().split(")")[-1].split()[0] != "Z"
