@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 931870077
+    - 3756148760
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieMultiGait-v0_4/rl_model_127000000_steps.zip
+    - logs/ppo_lstm/CassieMultiGait-v0_6/rl_model_146000000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

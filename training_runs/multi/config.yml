@@ -349,6 +349,27 @@
           a walk the policy has not found. Standing met its bar wherever it was measured
           from 116.0M on (0.023 m/s at 116.0M, 0.015 at 124.0M; bar 0.05), the gallop
           at every evaluation from 116.0M to 126.5M
+      - env_kwargs:
+          multi_gait_kwargs:
+            family_weights:
+              hop:
+                cmd: 4.5
+        from: 146000000
+        why: 'R_cmd 3.0 -> 4.5 for the hop as well (family_weights), as stage 17 did
+          for the walk and the run: the hop''s speed follows its command at about
+          half the gain, and less so with every evaluation. At 0.5 m/s its mean speed
+          in the bar''s episodes fell from 0.38-0.45 m/s (108.0M-121.0M) to 0.31-0.35
+          (136.0M-144.0M), the error from 0.065-0.126 to 0.148-0.193 (bar 0.15), while
+          under a zero command it drifts forward at 0.06-0.10 m/s. At 144.0M the hop
+          at 0.5 m/s settles below the command on every draw, 0.28-0.44 m/s over 10
+          episodes (docs/training/scripts/speed_trace.py: bias 0.078-0.218, start
+          0.024-0.047, in-stride 0.024-0.044). The reward prefers the shipped hop
+          agent''s hop at 0.5 m/s to this policy''s (docs/training/scripts/reward_of_gait.py,
+          5 episodes: 0.691 a step against 0.642, the forward speed''s term 0.049
+          against 0.124, as at 100.0M), a hop the policy has not found; with R_cmd
+          at 4.5 the gap widens from 0.050 to 0.086 at 0.5 m/s and from 0.036 to 0.040
+          in place. Under stage 17 the same change moved the run''s error at 2.0 m/s
+          from 0.241-0.259 to 0.216-0.224. Stage 18''s draws stay'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
