@@ -370,6 +370,25 @@
           at 4.5 the gap widens from 0.050 to 0.086 at 0.5 m/s and from 0.036 to 0.040
           in place. Under stage 17 the same change moved the run''s error at 2.0 m/s
           from 0.241-0.259 to 0.216-0.224. Stage 18''s draws stay'
+      - env_kwargs:
+          multi_gait_kwargs:
+            family_weights:
+              hop:
+                cmd: 3.0
+        from: 154000000
+        why: 'R_cmd back to 3.0 for the hop (stage 19 undone; stage 18''s draws and
+          the walk''s and the run''s 4.5 stay): under 4.5 the hop in place bought
+          stillness with a shorter flight. At the bar (5 episodes from rest) its left
+          foot''s agreement was 0.828 / 0.831 / 0.827 / 0.825 at 148.0M / 150.0M /
+          152.0M / 154.0M against 0.901 / 0.890 / 0.871 at 140.0M / 142.0M / 144.0M,
+          its duty 0.666-0.672 against 0.595-0.615, its contact in the first and the
+          last half of swing (a late lift-off, an early landing) 0.29-0.43 and 0.29-0.42
+          against 0.20-0.28 and 0.15-0.22, while its drift fell from 0.06-0.08 to
+          0.04-0.06 m/s. The hop at 0.5 m/s gained little and did not hold it: 0.32
+          / 0.40 / 0.34 / 0.37 m/s (error 0.178 / 0.108 / 0.158 / 0.132, bar 0.15)
+          against 0.31-0.35 m/s at 136.0M-144.0M; in training the hop''s speed error
+          per 2M samples was 0.244-0.261 from 146.0M to 154.0M against 0.257-0.269
+          from 138.0M to 146.0M, its duty error 0.181-0.191 against 0.177-0.186'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
