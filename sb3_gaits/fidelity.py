@@ -116,12 +116,10 @@ def cycle_touchdowns(
     return [(c, int(touchdown[c].sum())) for c in touchdown_cycles(phi, expected_stance)]
 
 
-def swing_halves(contact: NDArray, expected_stance: NDArray) -> tuple[NDArray, NDArray]:
-    """One foot's measured contact over the first and over the second half of each whole
-    commanded swing (a run of swing steps with stance on both sides; the swings cut by the
-    record's start or end are left out, their halves unknown). The middle step of an odd
-    swing belongs to neither half."""
-    contact = np.asarray(contact, dtype=bool)
+def whole_swings(expected_stance: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """The steps of one foot's whole commanded swings (runs of swing steps with stance on
+    both sides; the swings cut by the record's start or end are left out), each step's index
+    within its swing and its swing's length, as three flat arrays in step order."""
     swing = ~np.asarray(expected_stance, dtype=bool)
     change = np.diff(swing.astype(np.int8))
     starts = np.flatnonzero(change == 1) + 1
@@ -131,8 +129,15 @@ def swing_halves(contact: NDArray, expected_stance: NDArray) -> tuple[NDArray, N
     lengths = ends - starts
     # Each swing step's index within its swing, from one flat range over all swings.
     within = np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths)
-    length = np.repeat(lengths, lengths)
-    steps = np.repeat(starts, lengths) + within
+    return np.repeat(starts, lengths) + within, within, np.repeat(lengths, lengths)
+
+
+def swing_halves(contact: NDArray, expected_stance: NDArray) -> tuple[NDArray, NDArray]:
+    """One foot's measured contact over the first and over the second half of each whole
+    commanded swing (:func:`whole_swings`; a cut swing's halves are unknown). The middle step
+    of an odd swing belongs to neither half."""
+    contact = np.asarray(contact, dtype=bool)
+    steps, within, length = whole_swings(expected_stance)
     return contact[steps[2 * within + 1 < length]], contact[steps[2 * within + 1 > length]]
 
 

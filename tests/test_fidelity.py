@@ -266,6 +266,20 @@ def test_the_training_monitor_logs_the_flight_share():
     assert _fidelity_scalars(never_flying, info, "")["flight_share"] == 0.0
 
 
+def test_whole_swings_index_each_step_within_its_swing():
+    from sb3_gaits.fidelity import whole_swings
+
+    # Commanded: stance, a 4-step swing, stance, a 3-step swing, stance, a swing cut by the end.
+    stance = np.array([1, 1, 0, 0, 0, 0, 1, 1, 0, 0, 0, 1, 0, 0], dtype=bool)
+    steps, within, length = whole_swings(stance)
+    assert steps.tolist() == [2, 3, 4, 5, 8, 9, 10]
+    assert within.tolist() == [0, 1, 2, 3, 0, 1, 2]
+    assert length.tolist() == [4, 4, 4, 4, 3, 3, 3]
+    # A record that starts inside a swing leaves that swing out.
+    assert whole_swings(stance[3:])[0].tolist() == [5, 6, 7]
+    assert all(a.size == 0 for a in whole_swings(np.zeros(14, dtype=bool)))
+
+
 def test_swing_halves_take_whole_swings_only():
     from sb3_gaits.fidelity import swing_halves
 
