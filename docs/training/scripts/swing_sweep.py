@@ -4,10 +4,10 @@ Runs the bar's evaluation (``sb3_gaits.evaluation.evaluate_agent``: deterministi
 randomization on, each episode from rest) in ``CassieMultiGait-v0`` (or ``--env``) under a
 two-beat gait fixed for the whole episode, once per swing ratio and cycle period asked for,
 and prints each foot's contact agreement, duty and contact in the first / second half of
-its commanded swings (a late lift-off / an early landing), with the mean speed and its error.
-With ``--profile`` it also prints, per foot, each eighth of the commanded swing: the share
-of steps in contact, and the median force of those steps (N), pooled over the whole swings
-of all episodes.
+its commanded swings (a late lift-off / an early landing), the share of cycles with a
+flight phase, and the mean speed and its error. With ``--profile`` it also prints, per foot,
+each eighth of the commanded swing: the share of steps in contact, and the median force of
+those steps (N), pooled over the whole swings of all episodes.
 
 The default gait is the hop (both feet at offset 0) in place, on 20 episodes from seed 100:
 five episodes swing by about 0.04 in agreement, too much to tell two checkpoints apart.
@@ -90,7 +90,8 @@ def main() -> None:
                     f"{row['swing_contact_first_half_left']:.2f} / "
                     f"{row['swing_contact_first_half_right']:.2f}, second half "
                     f"{row['swing_contact_second_half_left']:.2f} / "
-                    f"{row['swing_contact_second_half_right']:.2f}",
+                    f"{row['swing_contact_second_half_right']:.2f}, a flight in "
+                    f"{row['flight_share']:.0%} of cycles",
                     flush=True,
                 )
                 if args.profile:
