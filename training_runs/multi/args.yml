@@ -56,7 +56,7 @@
   - - save_replay_buffer
     - false
   - - seed
-    - 4245462528
+    - 1071729038
   - - storage
     - null
   - - study_name
@@ -66,7 +66,7 @@
   - - track
     - false
   - - trained_agent
-    - logs/ppo_lstm/CassieMultiGait-v0_8/rl_model_154000000_steps.zip
+    - logs/ppo_lstm/CassieMultiGait-v0_10/rl_model_164500000_steps.zip
   - - trial_id
     - null
   - - truncate_last_trajectory

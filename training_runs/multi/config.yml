@@ -389,6 +389,28 @@
           against 0.31-0.35 m/s at 136.0M-144.0M; in training the hop''s speed error
           per 2M samples was 0.244-0.261 from 146.0M to 154.0M against 0.257-0.269
           from 138.0M to 146.0M, its duty error 0.181-0.191 against 0.177-0.186'
+      - env_kwargs:
+          multi_gait_kwargs:
+            swing_ranges:
+              hop:
+              - 0.4
+              - 0.6
+        from: 164500000
+        why: 'the hop''s swing ratios drawn from U[0.4, 0.6] instead of the whole
+          U[0.4, 0.7] (swing_ranges), as stage 9 did for the gallop: half of the hop''s
+          draws within 0.05 of the preset''s 0.5 instead of a third. The hop in place,
+          the one hop that fails its bar, keeps its schedule worse the longer the
+          swing it is given, and a third of its draws lie where it keeps it worst.
+          At 164.0M (20 episodes from rest, seeds 100-119, period 0.6 s) its agreement
+          L / R was 0.846 / 0.885 at a swing of 0.4, 0.849 / 0.879 at 0.5, 0.819 /
+          0.844 at 0.6 and 0.753 / 0.768 at 0.7 (bar 0.9), its drift 0.09 m/s at 0.5
+          and 0.13 at 0.7; at every swing it lands early (contact in the last half
+          of the swing 0.47 to 0.53 at 0.4, 0.30 / 0.33 at 0.5), its flight about
+          three quarters of the swing it is given. The hop at 0.5 m/s keeps it at
+          0.956 / 0.954 at 0.5 and 0.892 / 0.900 at 0.6. The shipped hop agent, trained
+          at 0.5 alone, scores 0.869 / 0.939 in place on the same episodes, and this
+          reward prefers its hop to this policy''s (10 episodes: 0.690 a step against
+          0.659, the swing feet''s force 0.134 against 0.168)'
   - - target_kl
     - 0.02
   - - trajectories_per_batch
