@@ -121,12 +121,9 @@ def whole_swings(expected_stance: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     both sides; the swings cut by the record's start or end are left out), each step's index
     within its swing and its swing's length, as three flat arrays in step order."""
     swing = ~np.asarray(expected_stance, dtype=bool)
-    change = np.diff(swing.astype(np.int8))
-    starts = np.flatnonzero(change == 1) + 1
-    ends = np.flatnonzero(change == -1) + 1  # exclusive
-    ends = ends[ends > starts[0]] if starts.size else ends[:0]
-    starts = starts[: ends.size]
-    lengths = ends - starts
+    runs = true_runs(swing)
+    runs = runs[(runs[:, 0] > 0) & (runs[:, 1] < swing.size)]
+    starts, lengths = runs[:, 0], runs[:, 1] - runs[:, 0]
     # Each swing step's index within its swing, from one flat range over all swings.
     within = np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths)
     return np.repeat(starts, lengths) + within, within, np.repeat(lengths, lengths)
